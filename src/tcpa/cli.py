@@ -1,0 +1,61 @@
+"""Command line: `tcpa run [CONFIG] [-o DIR]`, `tcpa config --default`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .config import ConfigError, default_config, default_toml, load_config
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tcpa", description="Simulate twisted and coiled polymer actuators.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run one case (the paper's validation coil by default)")
+    r.add_argument("config", nargs="?", help="TOML config file (default: the built-in validation case)")
+    r.add_argument("-o", "--output", default="results", help="output folder (default: ./results)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    c = sub.add_parser("config", help="print a config")
+    g = c.add_mutually_exclusive_group(required=True)
+    g.add_argument("--default", action="store_true", help="the default config, with comments")
+    g.add_argument("--check", metavar="CONFIG", help="validate a config file and print it resolved")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "config":
+            if args.default:
+                sys.stdout.write(default_toml())
+                return 0
+            from .config import to_toml
+
+            sys.stdout.write(to_toml(load_config(args.check)))
+            return 0
+        cfg = load_config(args.config) if args.config else default_config()
+    except ConfigError as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 2
+    from .runner import run
+    from .solve.stepping import StepFailure
+
+    try:
+        result = run(cfg, Path(args.output), progress=not args.quiet)
+    except StepFailure as exc:
+        print(f"tcpa: error: {exc}; the converged increments are in {args.output}/", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print(f"tcpa: interrupted; the converged increments are in {args.output}/", file=sys.stderr)
+        return 130
+    s = result.summary
+    print(f"tcpa: done in {s['timings_s']['total']:.1f} s; stroke at {cfg.loading.T_end:g} °C: "
+          f"{s['final']['stroke_percent']:.3f} %; results in {args.output}/")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

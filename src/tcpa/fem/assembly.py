@@ -1,0 +1,280 @@
+"""Assembly of the constrained nonlinear system: quadrature data, the reduced sparse pattern
+(built once), clamped nodes, and a rigid end tied to a reference point with finite rotations.
+
+Reduced unknowns: the free nodal displacements, then the reference point's translation u_ref
+(mm) and total rotation vector ψ (rad, R = exp(ψ̂), Abaqus' UR). A rigid-end node i moves as
+x_i = X_c + u_ref + R a⁰_i with a⁰_i = X_i - X_c; its variation is
+δx_i = δu_ref + (J(ψ) δψ) × a_i, a_i = R a⁰_i, J the left Jacobian of the exponential map. A held
+component of ψ (e.g. the rotation about the coil axis) is then exactly zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .elements import element_type, quadrature
+from .kernel import element_forces, free_pair_positions, scatter
+
+__all__ = ["QuadratureBlock", "quadrature_block", "Structure", "State", "rotation_matrix",
+           "rotation_vector"]
+
+
+@dataclass
+class QuadratureBlock:
+    """Reference-configuration quadrature data of one element block."""
+
+    kind: str
+    conn: np.ndarray  #: (ne, nen)
+    dN: np.ndarray  #: (ne, nq, nen, 3) 1/mm
+    wdet: np.ndarray  #: (ne, nq) mm³
+    X: np.ndarray  #: (ne, nq, 3) mm, quadrature points
+    param: np.ndarray  #: (ne, nq) centerline parameter interpolated from the nodes
+    N: np.ndarray  #: (nq, nen)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.wdet.shape
+
+
+def quadrature_block(kind: str, conn: np.ndarray, nodes: np.ndarray, node_param: np.ndarray,
+                     integration: str) -> QuadratureBlock:
+    et = element_type(kind)
+    pts, w = quadrature(kind, integration)
+    N, dNr = et.shape(pts)
+    Xe = nodes[conn]  # (ne, nen, 3)
+    J = np.einsum("eai,qaj->eqij", Xe, dNr)  # dX_i/dξ_j
+    det = np.linalg.det(J)
+    if det.min() <= 0:
+        bad = int(np.argmin(det.min(axis=1)))
+        raise ValueError(f"mesh: element {bad} of {kind} has a non-positive Jacobian "
+                         f"({det.min():.3g}); the mesh is inverted or too distorted")
+    Jinv = np.linalg.inv(J)
+    dN = np.einsum("qaj,eqji->eqai", dNr, Jinv)
+    X = np.einsum("qa,eai->eqi", N, Xe)
+    param = np.einsum("qa,ea->eq", N, node_param[conn])
+    return QuadratureBlock(kind, conn, np.ascontiguousarray(dN), det * w[None, :], X, param, N)
+
+
+def _hat(a: np.ndarray) -> np.ndarray:
+    z = np.zeros(a.shape[:-1])
+    return np.stack([np.stack([z, -a[..., 2], a[..., 1]], -1),
+                     np.stack([a[..., 2], z, -a[..., 0]], -1),
+                     np.stack([-a[..., 1], a[..., 0], z], -1)], -2)
+
+
+def rotation_matrix(w: np.ndarray) -> np.ndarray:
+    """exp(ŵ) by Rodrigues' formula (w: rotation vector, rad)."""
+    th = float(np.linalg.norm(w))
+    W = _hat(np.asarray(w, dtype=float))
+    if th < 1e-12:
+        return np.eye(3) + W + 0.5 * W @ W
+    return np.eye(3) + np.sin(th) / th * W + (1 - np.cos(th)) / th**2 * W @ W
+
+
+def left_jacobian(psi: np.ndarray) -> np.ndarray:
+    """J(ψ) with d exp(ψ̂) = (J dψ)^ exp(ψ̂): I + (1 - cos θ)/θ² ψ̂ + (θ - sin θ)/θ³ ψ̂²."""
+    th = float(np.linalg.norm(psi))
+    W = _hat(np.asarray(psi, dtype=float))
+    if th < 1e-6:
+        return np.eye(3) + 0.5 * W + W @ W / 6.0
+    return np.eye(3) + (1 - np.cos(th)) / th**2 * W + (th - np.sin(th)) / th**3 * W @ W
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """The rotation vector (rad) of a rotation matrix (log map)."""
+    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    th = np.arccos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-8:
+        return 0.5 * v
+    return th / (2 * np.sin(th)) * v
+
+
+@dataclass
+class State:
+    """Configuration of the structure: nodal displacements and the reference point."""
+
+    u: np.ndarray  #: (n_nodes, 3) mm
+    u_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: mm
+    psi: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: rad, rotation vector of the end
+
+    @property
+    def R(self) -> np.ndarray:
+        return rotation_matrix(self.psi)
+
+    def copy(self) -> "State":
+        return State(self.u.copy(), self.u_ref.copy(), self.psi.copy())
+
+
+class Structure:
+    """The discretised solid with its constraints, assembling residual and tangent in the reduced
+    unknowns. The sparse pattern, the scatter positions and the PARDISO upper-triangle view are
+    built once here."""
+
+    def __init__(self, nodes: np.ndarray, blocks: list[QuadratureBlock], clamped: np.ndarray,
+                 rigid: np.ndarray, reference_point: np.ndarray, fixed_ref_dofs: np.ndarray):
+        """
+        Args:
+            nodes: (n_nodes, 3) reference coordinates (mm).
+            clamped: node indices with u = 0.
+            rigid: node indices tied to the reference point.
+            reference_point: (3,) X_c, mm.
+            fixed_ref_dofs: (6,) bool, reference-point DOFs held at zero increment
+                (u_x, u_y, u_z, ω_x, ω_y, ω_z).
+        """
+        self.nodes = nodes
+        self.blocks = blocks
+        n = len(nodes)
+        self.n_nodes = n
+        self.reference_point = np.asarray(reference_point, dtype=float)
+        self.rigid = np.asarray(rigid)
+        self.a0 = nodes[self.rigid] - self.reference_point
+        self.fixed_ref = np.asarray(fixed_ref_dofs, dtype=bool)
+        status = np.zeros(n, dtype=np.int64)  # 0 free, 1 clamped, 2 rigid
+        status[clamped] = 1
+        status[self.rigid] = 2
+        free_nodes = np.flatnonzero(status == 0)
+        self.free_nodes = free_nodes
+        nf = 3 * len(free_nodes)
+        self.rp = nf
+        self.n_dofs = nf + 6
+        dof_map = -np.ones(3 * n, dtype=np.int64)
+        dof_map[(3 * free_nodes[:, None] + np.arange(3)).ravel()] = np.arange(nf)
+        slave_pos = np.empty(n, dtype=np.int64)
+        slave_pos[self.rigid] = np.arange(len(self.rigid))
+        sl = (3 * self.rigid[:, None] + np.arange(3)).ravel()
+        dof_map[sl] = -2 - (3 * slave_pos[self.rigid][:, None] + np.arange(3)).ravel()
+        self.dof_map = dof_map
+        self._build_pattern(status, free_nodes)
+        self.pos = [free_pair_positions(b.conn, dof_map, self.indptr, self.indices) for b in blocks]
+        self._fe = [np.empty((b.conn.shape[0], 3 * b.conn.shape[1])) for b in blocks]
+        self._Ke = [np.empty((b.conn.shape[0], 3 * b.conn.shape[1], 3 * b.conn.shape[1]))
+                    for b in blocks]
+
+    # --------------------------------------------------------------------- pattern (once)
+    def _build_pattern(self, status: np.ndarray, free_nodes: np.ndarray) -> None:
+        n = self.n_nodes
+        nfn = len(free_nodes)
+        node_red = -np.ones(n, dtype=np.int64)
+        node_red[free_nodes] = np.arange(nfn)
+        node_red[self.rigid] = nfn  # the reference point: pseudo-nodes nfn (u_ref), nfn+1 (ω)
+        rows, cols = [], []
+        for b in self.blocks:
+            m = node_red[b.conn]  # (ne, nen)
+            has_rigid = (status[b.conn] == 2).any(axis=1)
+            ext = np.hstack([m, np.where(has_rigid, nfn + 1, -1)[:, None]])
+            r = np.repeat(ext, ext.shape[1], axis=1).ravel()
+            c = np.tile(ext, (1, ext.shape[1])).ravel()
+            keep = (r >= 0) & (c >= 0)
+            rows.append(r[keep])
+            cols.append(c[keep])
+        rows.append(np.array([nfn, nfn, nfn + 1, nfn + 1]))
+        cols.append(np.array([nfn, nfn + 1, nfn, nfn + 1]))
+        r, c = np.concatenate(rows), np.concatenate(cols)
+        nn = nfn + 2
+        A = sp.csr_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(nn, nn))
+        A.sum_duplicates()
+        K = sp.kron(A, np.ones((3, 3), dtype=np.int8), format="csr")
+        K.sort_indices()
+        self.indptr = K.indptr.astype(np.int64)
+        self.indices = K.indices.astype(np.int64)
+        nnz = len(self.indices)
+        rp = self.rp
+        self.rp_row_pos = -np.ones((6, self.n_dofs), dtype=np.int64)
+        for k in range(6):
+            lo, hi = self.indptr[rp + k], self.indptr[rp + k + 1]
+            self.rp_row_pos[k, self.indices[lo:hi]] = np.arange(lo, hi)
+        row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
+        self.row_of = row_of
+        up = self.indices >= row_of
+        self.upper = np.flatnonzero(up)
+        self.upper_indptr = np.concatenate([[0], np.cumsum(np.bincount(row_of[up], minlength=self.n_dofs))])
+        self.upper_indices = self.indices[up]
+        self.diag_pos = self.rp_row_pos[np.arange(6), rp + np.arange(6)]
+        # positions of the fixed reference DOFs' rows and columns
+        fixed_pos = []
+        for k in np.flatnonzero(self.fixed_ref):
+            lo, hi = self.indptr[rp + k], self.indptr[rp + k + 1]
+            fixed_pos.append(np.arange(lo, hi))
+            cols_k = self.indices[lo:hi]
+            fixed_pos.append(self.indptr[cols_k + 1] - 6 + k)
+        self.fixed_pos = np.concatenate(fixed_pos) if fixed_pos else np.zeros(0, dtype=np.int64)
+        self.nnz = nnz
+
+    # --------------------------------------------------------------------- kinematics
+    def slave_map(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """a_i = R a⁰_i and T (3·n_rigid, 6) with δu_i = T_i · (δu_ref, δψ)."""
+        a = self.a0 @ state.R.T
+        ns = len(a)
+        T = np.zeros((ns, 3, 6))
+        T[:, :, :3] = np.eye(3)
+        T[:, :, 3:] = -_hat(a) @ left_jacobian(state.psi)
+        return a, T.reshape(3 * ns, 6)
+
+    def rotation_gradient(self, psi: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """∂/∂ψ Σ_i f_i · (R(ψ) a⁰_i) = J(ψ)ᵀ Σ_i a_i × f_i for fixed nodal forces f (n_rigid, 3)."""
+        a = self.a0 @ rotation_matrix(psi).T
+        return left_jacobian(psi).T @ np.cross(a, f).sum(axis=0)
+
+    def rotation_hessian(self, psi: np.ndarray, f: np.ndarray, h: float = 1e-5) -> np.ndarray:
+        """Σ_i f_i · ∂²(R(ψ) a⁰_i)/∂ψ² (N·mm): the rigid map's geometric stiffness, by central
+        differences of the analytic gradient (error O(h²) ≈ 1e-10 relative)."""
+        H = np.empty((3, 3))
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = h
+            H[:, k] = (self.rotation_gradient(psi + e, f) - self.rotation_gradient(psi - e, f)) / (2 * h)
+        return 0.5 * (H + H.T)
+
+    def apply_reference(self, state: State) -> None:
+        """Place the rigid-end nodes from the reference point's translation and rotation."""
+        state.u[self.rigid] = state.u_ref + self.a0 @ state.R.T - self.a0
+
+    def update(self, state: State, du: np.ndarray, step: float = 1.0) -> State:
+        """A new state advanced by step × the reduced correction du."""
+        new = state.copy()
+        d = step * du
+        new.u[self.free_nodes] += d[: self.rp].reshape(-1, 3)
+        new.u_ref += d[self.rp: self.rp + 3]
+        new.psi += d[self.rp + 3: self.rp + 6]
+        self.apply_reference(new)
+        return new
+
+    # --------------------------------------------------------------------- assembly
+    def assemble(self, state: State, C: list[np.ndarray], Eth: list[np.ndarray],
+                 ref_force: np.ndarray, want_tangent: bool = True):
+        """Reduced residual r = f_int - f_ext (N, N·mm) and, if asked, the tangent data
+        (aligned with self.indices). ref_force: (3,) N, external force at the reference point.
+        Returns (r, data or None, strain energy)."""
+        a, T = self.slave_map(state)
+        r = np.zeros(self.n_dofs)
+        r_slave = np.zeros(T.shape[0])
+        data = np.zeros(self.nnz) if want_tangent else np.zeros(1)
+        energy = 0.0
+        for b, pos, fe, Ke, Cb, Eb in zip(self.blocks, self.pos, self._fe, self._Ke, C, Eth):
+            energy += element_forces(state.u, b.conn, b.dN, b.wdet, Cb, Eb, want_tangent, fe, Ke)
+            scatter(b.conn, fe, Ke, want_tangent, self.dof_map, pos, T, self.rp, self.indptr,
+                    self.rp_row_pos, data, r, r_slave)
+        r[self.rp: self.rp + 3] -= ref_force
+        energy -= float(ref_force @ state.u_ref)
+        if want_tangent:
+            H = self.rotation_hessian(state.psi, r_slave.reshape(-1, 3))
+            rp = self.rp
+            for k in range(3):
+                for m in range(3):
+                    data[self.rp_row_pos[3 + k, rp + 3 + m]] += H[k, m]
+            data[self.fixed_pos] = 0.0
+            data[self.diag_pos[self.fixed_ref]] = 1.0
+        r[self.rp + np.flatnonzero(self.fixed_ref)] = 0.0
+        return r, (data if want_tangent else None), energy
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        """The full symmetric reduced tangent as CSR."""
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_dofs, self.n_dofs))
+
+    def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data[self.upper], self.upper_indices, self.upper_indptr),
+                             shape=(self.n_dofs, self.n_dofs))

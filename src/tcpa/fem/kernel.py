@@ -1,0 +1,199 @@
+"""Compiled kernels: total-Lagrangian St Venant–Kirchhoff element forces and tangents, and the
+scatter of element arrays into the reduced (constrained) sparse system.
+
+Law at each quadrature point (DESIGN §4): F = I + ∂u/∂X, E = (FᵀF - I)/2,
+S = C : (E - E_th) with C (MPa) and E_th already rotated to the global frame (Voigt order
+11, 22, 33, 23, 13, 12, engineering shears). Internal force f_a = ∫ B_aᵀ S dV (N);
+tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["element_forces", "scatter", "free_pair_positions", "green_lagrange", "pk2_stress"]
+
+
+@njit(cache=True)
+def green_lagrange(H):
+    """Voigt Green–Lagrange strain (engineering shears) from the displacement gradient H (3x3)."""
+    F = np.eye(3) + H
+    Cg = F.T @ F
+    return np.array([0.5 * (Cg[0, 0] - 1.0), 0.5 * (Cg[1, 1] - 1.0), 0.5 * (Cg[2, 2] - 1.0),
+                     Cg[1, 2], Cg[0, 2], Cg[0, 1]])
+
+
+@njit(cache=True)
+def pk2_stress(H, C, Eth):
+    """Second Piola–Kirchhoff stress (Voigt, MPa) for displacement gradient H."""
+    return C @ (green_lagrange(H) - Eth)
+
+
+@njit(parallel=True, cache=True)
+def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke):
+    """Element internal forces fe (ne, 3·nen) and, if want_tangent, tangents Ke (ne, 3·nen, 3·nen).
+
+    Args:
+        u: (n_nodes, 3) mm, nodal displacements.
+        conn: (ne, nen) element nodes.
+        dN: (ne, nq, nen, 3) 1/mm, shape-function gradients in the reference configuration.
+        wdet: (ne, nq) mm³, quadrature weight × det J.
+        C: (ne, nq, 6, 6) MPa, global-frame stiffness. Eth: (ne, nq, 6) thermal Green strain.
+    Returns:
+        Strain energy (N·mm) of the elements.
+    """
+    ne, nen = conn.shape
+    nq = dN.shape[1]
+    nd = 3 * nen
+    energy = np.zeros(ne)
+    for e in prange(ne):
+        ue = np.empty((nen, 3))
+        for a in range(nen):
+            for k in range(3):
+                ue[a, k] = u[conn[e, a], k]
+        fl = np.zeros(nd)
+        B = np.empty((6, nd))
+        if want_tangent:
+            for i in range(nd):
+                for j in range(nd):
+                    Ke[e, i, j] = 0.0
+        en = 0.0
+        for q in range(nq):
+            w = wdet[e, q]
+            H = np.zeros((3, 3))
+            for a in range(nen):
+                for i in range(3):
+                    for j in range(3):
+                        H[i, j] += ue[a, i] * dN[e, q, a, j]
+            F = np.eye(3) + H
+            Ev = green_lagrange(H)
+            dE = Ev - Eth[e, q]
+            Cq = C[e, q]
+            S = Cq @ dE
+            en += 0.5 * w * (dE @ S)
+            for a in range(nen):
+                d0, d1, d2 = dN[e, q, a, 0], dN[e, q, a, 1], dN[e, q, a, 2]
+                for k in range(3):
+                    col = 3 * a + k
+                    B[0, col] = F[k, 0] * d0
+                    B[1, col] = F[k, 1] * d1
+                    B[2, col] = F[k, 2] * d2
+                    B[3, col] = F[k, 1] * d2 + F[k, 2] * d1
+                    B[4, col] = F[k, 0] * d2 + F[k, 2] * d0
+                    B[5, col] = F[k, 0] * d1 + F[k, 1] * d0
+            for i in range(nd):
+                acc = 0.0
+                for m in range(6):
+                    acc += B[m, i] * S[m]
+                fl[i] += w * acc
+            if want_tangent:
+                CB = Cq @ B
+                for i in range(nd):
+                    for j in range(i, nd):
+                        acc = 0.0
+                        for m in range(6):
+                            acc += B[m, i] * CB[m, j]
+                        Ke[e, i, j] += w * acc
+                Sm = np.array([[S[0], S[5], S[4]], [S[5], S[1], S[3]], [S[4], S[3], S[2]]])
+                for a in range(nen):
+                    ga = dN[e, q, a] @ Sm
+                    for b in range(a, nen):
+                        g = w * (ga @ dN[e, q, b])
+                        for k in range(3):
+                            Ke[e, 3 * a + k, 3 * b + k] += g  # upper triangle (b >= a)
+        if want_tangent:
+            for i in range(nd):
+                for j in range(i + 1, nd):
+                    Ke[e, j, i] = Ke[e, i, j]
+        for i in range(nd):
+            fe[e, i] = fl[i]
+        energy[e] = en
+    return energy.sum()
+
+
+@njit(cache=True)
+def _find(indices, lo, hi, col):
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if indices[mid] < col:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def free_pair_positions(conn, dof_map, indptr, indices):
+    """CSR position of every (free, free) entry of each element matrix; -1 for other pairs."""
+    ne, nen = conn.shape
+    nd = 3 * nen
+    pos = -np.ones((ne, nd, nd), dtype=np.int32)
+    for e in range(ne):
+        for i in range(nd):
+            gi = dof_map[3 * conn[e, i // 3] + i % 3]
+            if gi < 0:
+                continue
+            for j in range(nd):
+                gj = dof_map[3 * conn[e, j // 3] + j % 3]
+                if gj >= 0:
+                    pos[e, i, j] = _find(indices, indptr[gi], indptr[gi + 1], gj)
+    return pos
+
+
+@njit(cache=True)
+def scatter(conn, fe, Ke, want_tangent, dof_map, pos, T, rp, indptr, rp_row_pos, data, r, r_slave):
+    """Add element arrays into the reduced system.
+
+    dof_map[3·node + k]: >= 0 reduced free DOF; -1 clamped; <= -2: slave DOF s = -2 - value of the
+    rigid end, whose variation is δu_s = T[s] · (δu_ref, δω) (T: (n_slave_dofs, 6)). The 6 reference
+    point DOFs are rp..rp+5, the last columns of every row that couples to them. r_slave collects
+    the slaves' nodal forces (for the constraint's geometric stiffness).
+    """
+    ne, nen = conn.shape
+    nd = 3 * nen
+    gl = np.empty(nd, dtype=np.int64)
+    for e in range(ne):
+        for i in range(nd):
+            gl[i] = dof_map[3 * conn[e, i // 3] + i % 3]
+        for i in range(nd):
+            gi = gl[i]
+            v = fe[e, i]
+            if gi >= 0:
+                r[gi] += v
+            elif gi <= -2:
+                s = -2 - gi
+                r_slave[s] += v
+                for k in range(6):
+                    r[rp + k] += T[s, k] * v
+        if not want_tangent:
+            continue
+        for i in range(nd):
+            gi = gl[i]
+            if gi == -1:
+                continue
+            for j in range(nd):
+                gj = gl[j]
+                if gj == -1:
+                    continue
+                v = Ke[e, i, j]
+                if gi >= 0 and gj >= 0:
+                    data[pos[e, i, j]] += v
+                elif gi >= 0:
+                    sj = -2 - gj
+                    base = indptr[gi + 1] - 6
+                    for k in range(6):
+                        data[base + k] += v * T[sj, k]
+                elif gj >= 0:
+                    si = -2 - gi
+                    for k in range(6):
+                        data[rp_row_pos[k, gj]] += T[si, k] * v
+                else:
+                    si, sj = -2 - gi, -2 - gj
+                    for k in range(6):
+                        tk = T[si, k] * v
+                        if tk == 0.0:
+                            continue
+                        base = indptr[rp + k + 1] - 6
+                        for m in range(6):
+                            data[base + m] += tk * T[sj, m]

@@ -1,0 +1,236 @@
+"""Material laws: temperature-dependent transversely isotropic nylon 6,6 and isotropic solids.
+
+Everything here lives in the material frame (axis 1 = drawn-fiber axis a1, 2 = a2, 3 = a3 = e_ρ).
+Voigt order (11, 22, 33, 23, 13, 12) with engineering shear strains. Units: MPa, °C, 1/°C.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Sigmoid",
+    "Polynomial",
+    "TransverselyIsotropic",
+    "Isotropic",
+    "fiber_material",
+    "core_material",
+    "check_material",
+    "stiffness_from_compliance",
+    "transversely_isotropic_compliance",
+    "isotropic_compliance",
+]
+
+# Paper Table 1 (moduli, MPa) and Table 2 (CTE fits: values in 1e-5 /°C, T in °C).
+NYLON66 = dict(E11_glassy=2390.0, E11_rubbery=250.0, E22_glassy=1290.0, E22_rubbery=75.0,
+               G12_glassy=373.0, G12_rubbery=50.0, nu12=0.40, nu23=0.40, Tg=45.0, sigmoid_rate=0.1,
+               alpha11=[-7.711e-4 * 1e-5, -4.941e-2 * 1e-5, -0.7591 * 1e-5],
+               alpha22=[8.288e-4 * 1e-5, 9.698e-2 * 1e-5, 14.08 * 1e-5])
+EPOXY = dict(E=1000.0, nu=0.35, alpha=3.5e-5)
+
+
+@dataclass(frozen=True)
+class Sigmoid:
+    """Glass transition: ξ(T) = 1 / (1 + exp(-a (T - Tg))); X(T) = (X_g - X_r)(1 - ξ) + X_r.
+
+    Tg in °C, a in 1/°C; X in the units of glassy / rubbery (MPa).
+    """
+
+    glassy: float
+    rubbery: float
+    Tg: float
+    rate: float
+
+    def __call__(self, T: float) -> float:
+        xi = 0.5 * (1.0 + math.tanh(0.5 * self.rate * (T - self.Tg)))  # = 1/(1+exp(-a(T-Tg))), overflow-safe
+        return (self.glassy - self.rubbery) * (1.0 - xi) + self.rubbery
+
+
+@dataclass(frozen=True)
+class Polynomial:
+    """α(T) = c2 T² + c1 T + c0 (1/°C, T in °C): an instantaneous expansivity."""
+
+    c2: float
+    c1: float
+    c0: float
+
+    def __call__(self, T: float) -> float:
+        return (self.c2 * T + self.c1) * T + self.c0
+
+    def integral(self, T0: float, T: float) -> float:
+        """∫_{T0}^{T} α(τ) dτ (dimensionless strain)."""
+        F = lambda x: ((self.c2 / 3.0 * x + self.c1 / 2.0) * x + self.c0) * x  # noqa: E731
+        return F(T) - F(T0)
+
+    def scaled(self, k: float) -> "Polynomial":
+        return Polynomial(k * self.c2, k * self.c1, k * self.c0)
+
+
+ZERO = Polynomial(0.0, 0.0, 0.0)
+
+
+def thermal_strain(alpha: Polynomial, T: float, T0: float, convention: str, T_ref: float) -> float:
+    """Free thermal (engineering) strain along one material axis, from T0 (stress free) to T.
+
+    integral: ε = ∫_{T0}^{T} α dτ.   secant: ε = α(T)(T - T_ref) - α(T0)(T0 - T_ref).
+    """
+    if convention == "integral":
+        return alpha.integral(T0, T)
+    return alpha(T) * (T - T_ref) - alpha(T0) * (T0 - T_ref)
+
+
+def transversely_isotropic_compliance(E11, E22, G12, nu12, nu23) -> np.ndarray:
+    """6x6 compliance S (1/MPa), axis 1 the symmetry axis, G23 = E22 / (2(1 + ν23))."""
+    G23 = E22 / (2.0 * (1.0 + nu23))
+    S = np.zeros((6, 6))
+    S[0, 0] = 1.0 / E11
+    S[1, 1] = S[2, 2] = 1.0 / E22
+    S[0, 1] = S[1, 0] = S[0, 2] = S[2, 0] = -nu12 / E11
+    S[1, 2] = S[2, 1] = -nu23 / E22
+    S[3, 3] = 1.0 / G23
+    S[4, 4] = S[5, 5] = 1.0 / G12
+    return S
+
+
+def isotropic_compliance(E, nu) -> np.ndarray:
+    """6x6 compliance of an isotropic solid (1/MPa)."""
+    return transversely_isotropic_compliance(E, E, E / (2.0 * (1.0 + nu)), nu, nu)
+
+
+def stiffness_from_compliance(S: np.ndarray) -> np.ndarray:
+    """C = S⁻¹ (MPa); raises ValueError unless S (hence C) is symmetric positive definite."""
+    w = np.linalg.eigvalsh(S)
+    if w.min() <= 0.0:
+        raise ValueError(f"compliance not positive definite (smallest eigenvalue {w.min():.3g})")
+    return np.linalg.inv(S)
+
+
+@dataclass(frozen=True)
+class TransverselyIsotropic:
+    """Temperature-dependent fiber material (paper §2.1, DESIGN §3.1/§3.3).
+
+    Attributes:
+        E11, E22, G12: sigmoid laws (MPa).
+        nu12, nu23: Poisson's ratios.
+        alpha11, alpha22: expansivities along a1 and a2 = a3 (1/°C).
+        isotropic_elasticity: use E = E11(T), ν = ν12 (Mat-1, Mat-2).
+        stiffness_scale: multiplies C (CTE case f).
+    """
+
+    E11: Sigmoid
+    E22: Sigmoid
+    G12: Sigmoid
+    nu12: float
+    nu23: float
+    alpha11: Polynomial
+    alpha22: Polynomial
+    isotropic_elasticity: bool = False
+    stiffness_scale: float = 1.0
+
+    def compliance(self, T: float) -> np.ndarray:
+        if self.isotropic_elasticity:
+            return isotropic_compliance(self.E11(T), self.nu12) / self.stiffness_scale
+        return transversely_isotropic_compliance(self.E11(T), self.E22(T), self.G12(T),
+                                                 self.nu12, self.nu23) / self.stiffness_scale
+
+    def stiffness(self, T: float) -> np.ndarray:
+        """6x6 C(T) in the material frame (MPa)."""
+        return stiffness_from_compliance(self.compliance(T))
+
+    def thermal_strains(self, T: float, T0: float, convention: str, T_ref: float) -> np.ndarray:
+        """Free engineering thermal strains (ε11, ε22, ε33) along the material axes."""
+        e1 = thermal_strain(self.alpha11, T, T0, convention, T_ref)
+        e2 = thermal_strain(self.alpha22, T, T0, convention, T_ref)
+        return np.array([e1, e2, e2])
+
+
+@dataclass(frozen=True)
+class Isotropic:
+    """Temperature-independent isotropic solid (epoxy core). E in MPa, α in 1/°C."""
+
+    E: float
+    nu: float
+    alpha: float
+
+    def stiffness(self, T: float) -> np.ndarray:
+        return stiffness_from_compliance(isotropic_compliance(self.E, self.nu))
+
+    def thermal_strains(self, T: float, T0: float, convention: str, T_ref: float) -> np.ndarray:
+        e = thermal_strain(Polynomial(0.0, 0.0, self.alpha), T, T0, convention, T_ref)
+        return np.array([e, e, e])
+
+
+def fiber_material(cfg) -> TransverselyIsotropic:
+    """The fiber material of a Config: preset, explicit overrides, then the paper's variant."""
+    m = cfg.material
+    p = {k: (getattr(m, k) if getattr(m, k) is not None else v) for k, v in NYLON66.items()}
+    sig = lambda g, r: Sigmoid(p[g], p[r], p["Tg"], p["sigmoid_rate"])  # noqa: E731
+    a11, a22 = Polynomial(*p["alpha11"]), Polynomial(*p["alpha22"])
+    iso_el, scale = False, 1.0
+    v = m.variant
+    if v in ("mat1", "mat3"):
+        a22 = a11  # isotropic CTE = the axial one
+    if v in ("mat1", "mat2"):
+        iso_el = True
+    if v == "cte_a":
+        a11, a22 = ZERO, ZERO
+    elif v == "cte_b":
+        a22 = ZERO
+    elif v == "cte_c":
+        a11 = ZERO
+    elif v == "cte_d":
+        a11 = a22.scaled(0.5)
+    elif v == "cte_e":
+        a22 = a11.scaled(0.5)
+    elif v == "cte_f":
+        scale = 10.0
+    return TransverselyIsotropic(sig("E11_glassy", "E11_rubbery"), sig("E22_glassy", "E22_rubbery"),
+                                 sig("G12_glassy", "G12_rubbery"), p["nu12"], p["nu23"], a11, a22,
+                                 iso_el, scale)
+
+
+def core_material(cfg) -> Isotropic:
+    c = cfg.core
+    p = {k: (getattr(c, k) if getattr(c, k) is not None else v) for k, v in EPOXY.items()}
+    return Isotropic(p["E"], p["nu"], p["alpha"])
+
+
+def check_material(cfg) -> None:
+    """Refuse elastic constants whose stiffness is not positive definite at some temperature
+    of the run (checked every 1 °C between T0 and T_end and at the glassy / rubbery limits)."""
+    from .config import ConfigError
+
+    fib = fiber_material(cfg)
+    lo, hi = sorted((cfg.loading.T0, cfg.loading.T_end))
+    temps = list(np.arange(lo, hi, 1.0)) + [hi, fib.E11.Tg - 1e3, fib.E11.Tg + 1e3]
+    for T in temps:
+        try:
+            fib.stiffness(float(T))
+        except ValueError as exc:
+            m = cfg.material
+            raise ConfigError("material", f"nu12={fib.nu12:g}, nu23={fib.nu23:g} at T={T:.0f} °C",
+                              f"elastic constants must give a positive-definite stiffness ({exc})") from None
+    if cfg.core.radius > 0:
+        try:
+            core_material(cfg).stiffness(cfg.loading.T0)
+        except ValueError as exc:
+            raise ConfigError("core", cfg.core, f"positive-definite stiffness required ({exc})") from None
+
+
+def resolved_config(cfg):
+    """The config with every optional material constant filled in with the value used (the
+    preset's, where the user gave none) and T_ref resolved: what summary.json and
+    config.resolved.toml record."""
+    import dataclasses
+
+    m = cfg.material
+    mat = dataclasses.replace(m, **{k: (getattr(m, k) if getattr(m, k) is not None else v)
+                                    for k, v in NYLON66.items()},
+                              T_ref=m.T_ref if m.T_ref is not None else cfg.loading.T0)
+    c = cfg.core
+    core = dataclasses.replace(c, **{k: (getattr(c, k) if getattr(c, k) is not None else v)
+                                     for k, v in EPOXY.items()})
+    return dataclasses.replace(cfg, material=mat, core=core)

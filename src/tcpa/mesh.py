@@ -1,0 +1,151 @@
+"""Swept structured quadratic mesh of a fiber along its centerline.
+
+The circular cross-section is meshed once as a polar grid (rings that conform to the annulus
+and core interfaces; 6-node triangles at the centre, 8-node quadrilaterals elsewhere) and swept
+along the centerline into 15-node wedges and 20-node hexahedra. Every node is placed on the exact
+geometry X = c(q) + s1 n(q) + s2 b(q). Node orderings follow VTK (= Abaqus C3D20 / C3D15).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["ElementBlock", "FiberMesh", "section_radii", "swept_mesh"]
+
+
+@dataclass(frozen=True)
+class ElementBlock:
+    """Elements of one type. kind: 'hexahedron20' or 'wedge15' (meshio names)."""
+
+    kind: str
+    connectivity: np.ndarray  #: (n_elements, n_nodes_per_element) node indices
+    annulus: np.ndarray  #: (n_elements,) 1-based annulus id of each element
+    core: np.ndarray  #: (n_elements,) True where the element is in the core
+
+
+@dataclass(frozen=True)
+class FiberMesh:
+    nodes: np.ndarray  #: (n_nodes, 3) mm, reference coordinates
+    node_param: np.ndarray  #: (n_nodes,) centerline parameter (θ, rad) each node was swept from
+    blocks: tuple[ElementBlock, ...]
+    node_groups: dict[str, np.ndarray]  #: 'top', 'bottom'
+    face_groups: dict[str, list[tuple[str, np.ndarray]]] = field(default_factory=dict)
+    layers: int = 0  #: element layers along the fiber
+
+    @property
+    def n_elements(self) -> int:
+        return sum(len(b.connectivity) for b in self.blocks)
+
+    def element_groups(self, partitions: int) -> dict[str, list[np.ndarray]]:
+        """'annulus_k' (k = 1..n) and 'core': per block, the element indices in the group."""
+        groups = {f"annulus_{k}": [np.flatnonzero((b.annulus == k) & ~b.core) for b in self.blocks]
+                  for k in range(1, partitions + 1)}
+        groups["core"] = [np.flatnonzero(b.core) for b in self.blocks]
+        return groups
+
+
+def section_radii(fiber_radius: float, partitions: int, core_radius: float,
+                  per_annulus: int) -> np.ndarray:
+    """Ring radii 0 = r_0 < ... < r_m = r_f conforming to every annulus boundary k r_f / n and to
+    the core radius; each interval split into per_annulus rings."""
+    breaks = {round(k * fiber_radius / partitions, 12) for k in range(partitions + 1)}
+    if core_radius > 0:
+        breaks.add(round(core_radius, 12))
+    b = np.array(sorted(breaks))
+    radii = [0.0]
+    for lo, hi in zip(b[:-1], b[1:]):
+        radii += list(np.linspace(lo, hi, per_annulus + 1)[1:])
+    return np.array(radii)
+
+
+def _section(radii: np.ndarray, around: int):
+    """Polar quadratic section mesh. Returns (coords (n2,2), is_corner (n2,), tri6, quad8, ring of
+    each tri / quad)."""
+    m, A = len(radii) - 1, around
+    coords: list[tuple[float, float]] = [(0.0, 0.0)]
+    corner = [True]
+
+    def add(r, phi, is_corner):
+        coords.append((r * math.cos(phi), r * math.sin(phi)))
+        corner.append(is_corner)
+        return len(coords) - 1
+
+    V = np.zeros((m + 1, A), dtype=np.int64)  # vertex nodes on circle j
+    C = np.zeros((m + 1, A), dtype=np.int64)  # circumferential mid nodes on circle j
+    Mr = np.zeros((m, A), dtype=np.int64)  # radial mid nodes in ring j
+    for j in range(1, m + 1):
+        for i in range(A):
+            V[j, i] = add(radii[j], 2 * math.pi * i / A, True)
+            C[j, i] = add(radii[j], 2 * math.pi * (i + 0.5) / A, False)
+    for j in range(m):
+        for i in range(A):
+            Mr[j, i] = add(0.5 * (radii[j] + radii[j + 1]), 2 * math.pi * i / A, False)
+    tri, quad, tri_ring, quad_ring = [], [], [], []
+    for i in range(A):
+        i1 = (i + 1) % A
+        tri.append([0, V[1, i], V[1, i1], Mr[0, i], C[1, i], Mr[0, i1]])
+        tri_ring.append(0)
+        for j in range(1, m):
+            quad.append([V[j, i], V[j + 1, i], V[j + 1, i1], V[j, i1],
+                         Mr[j, i], C[j + 1, i], Mr[j, i1], C[j, i]])
+            quad_ring.append(j)
+    return (np.array(coords), np.array(corner), np.array(tri, dtype=np.int64).reshape(-1, 6),
+            np.array(quad, dtype=np.int64).reshape(-1, 8), np.array(tri_ring), np.array(quad_ring))
+
+
+def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: float,
+               around: int, per_annulus: int, layers: int) -> FiberMesh:
+    """Sweep the section along `centerline` (an object with param_end and
+    section_to_space(q, s1, s2)) in `layers` equal element layers."""
+    radii = section_radii(fiber_radius, partitions, core_radius, per_annulus)
+    xy, is_corner, tri, quad, tri_ring, quad_ring = _section(radii, around)
+    n2 = len(xy)
+    corner_ids = np.flatnonzero(is_corner)
+    corner_pos = -np.ones(n2, dtype=np.int64)
+    corner_pos[corner_ids] = np.arange(len(corner_ids))
+    nc = len(corner_ids)
+    L = layers
+    # node numbering: full section at every even layer (2l), corners only at odd layers (2l+1)
+    per_pair = n2 + nc
+    even = lambda l, k: l * per_pair + k  # noqa: E731
+    odd = lambda l, k: l * per_pair + n2 + corner_pos[k]  # noqa: E731
+    n_nodes = L * per_pair + n2
+    q = np.empty(n_nodes)
+    s = np.empty((n_nodes, 2))
+    dq = centerline.param_end / L
+    for l in range(L + 1):
+        ids = even(l, np.arange(n2))
+        q[ids], s[ids] = l * dq, xy
+        if l < L:
+            ids = odd(l, corner_ids)
+            q[ids], s[ids] = (l + 0.5) * dq, xy[corner_ids]
+    nodes = centerline.section_to_space(q, s[:, 0], s[:, 1])
+
+    def sweep(el2d, n_corner):
+        cs, ms = el2d[:, :n_corner], el2d[:, n_corner:]
+        out = []
+        for l in range(L):
+            out.append(np.hstack([even(l, cs), even(l + 1, cs), even(l, ms), even(l + 1, ms),
+                                  odd(l, cs)]))
+        return np.vstack(out)
+
+    mid = 0.5 * (radii[:-1] + radii[1:])
+    width = fiber_radius / partitions
+    ring_annulus = np.minimum((mid / width).astype(int) + 1, partitions)
+    ring_core = mid < core_radius
+    blocks = []
+    for kind, el2d, ring, nco in (("wedge15", tri, tri_ring, 3), ("hexahedron20", quad, quad_ring, 4)):
+        if len(el2d) == 0:
+            continue
+        conn = sweep(el2d, nco)
+        ring_all = np.tile(ring, L)
+        blocks.append(ElementBlock(kind, conn, ring_annulus[ring_all], ring_core[ring_all]))
+    faces = {
+        "bottom": [("triangle6", even(0, tri)), ("quad8", even(0, quad))],
+        "top": [("triangle6", even(L, tri)), ("quad8", even(L, quad))],
+    }
+    groups = {"bottom": even(0, np.arange(n2)), "top": even(L, np.arange(n2))}
+    return FiberMesh(nodes, q, tuple(blocks), groups, faces, L)

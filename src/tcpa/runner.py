@@ -1,0 +1,134 @@
+"""One simulation from a Config to its result files: build the model, run the load and heating
+steps, and write curve.csv (every converged increment, as it converges), fields.xdmf, stroke.png,
+summary.json and config.resolved.toml into the output folder."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import platform
+import resource
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .config import Config, to_dict, to_toml
+from .fem.model import build_model
+from .materials import resolved_config
+from .results import CurveRow, FieldWriter, coil_lengths, plot_stroke, write_atomic, write_curve, write_json
+from .solve.linear import LinearSolver
+from .solve.newton import Timings
+from .solve.stepping import Increment, StepFailure, run_steps
+
+__all__ = ["RunResult", "run", "versions"]
+
+
+def versions() -> dict[str, str]:
+    out = {"tcpa": __version__, "python": platform.python_version()}
+    for pkg in ("numpy", "scipy", "numba", "pypardiso", "mkl", "meshio", "h5py"):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+@dataclass
+class RunResult:
+    table: list[dict]
+    summary: dict
+    completed: bool
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def run(cfg: Config, out_dir: str | Path, progress: bool = True) -> RunResult:
+    """Run cfg, writing its results into out_dir. Raises StepFailure (after writing every converged
+    increment) when an increment cannot converge even after the cut-backs."""
+    t_start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    resolved = resolved_config(cfg)
+    write_atomic(out / "config.resolved.toml",
+                 "# the fully resolved configuration of this run\n" + to_toml(resolved, comments=False))
+    log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else (lambda msg: None)
+    t0 = time.perf_counter()
+    model = build_model(cfg)
+    t_setup = time.perf_counter() - t0
+    st = model.structure
+    log(f"tcpa: {len(model.mesh.nodes)} nodes, {model.mesh.n_elements} elements, {st.n_dofs} DOF "
+        f"(mesh {model.mesh_seconds:.1f} s, setup {t_setup:.1f} s)")
+    L0 = model.length
+    rows: list[CurveRow] = []
+    L_loaded: list[float] = []
+    cells = [(eb.kind, eb.connectivity) for eb in model.mesh.blocks]
+    fields = (FieldWriter(out / "fields.xdmf", model.mesh.nodes, cells,
+                          {"annulus": [eb.annulus.astype(np.int64) for eb in model.mesh.blocks],
+                           "core": [eb.core.astype(np.int64) for eb in model.mesh.blocks],
+                           "a1": model.element_axis()})
+              if cfg.output.xdmf else None)
+    ld = cfg.loading
+
+    def on_increment(inc: Increment, state) -> None:
+        length = L0 - state.u_ref[2]
+        rows.append(CurveRow(inc.step, inc.temperature, inc.load, length,
+                             float(np.degrees(state.psi[2])), inc.status.iterations))
+        if inc.step == 1 and abs(inc.load - ld.load) <= 1e-12 * max(ld.load, 1.0) and not L_loaded:
+            L_loaded.append(length)
+        table = coil_lengths(rows, L0, L_loaded[0] if L_loaded else None)
+        write_curve(out / "curve.csv", table)
+        if fields is not None:
+            fields.add(float(len(rows)), state.u, inc.temperature)
+        d = table[-1]
+        stroke = f"{d['stroke_percent']:7.3f} %" if d["stroke_percent"] != "" else "    –    "
+        log(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  P = {inc.load:.4g} N  "
+            f"L = {length:.5f} mm  stroke {stroke}  Newton {inc.status.iterations:2d}  "
+            f"[{time.perf_counter() - t_start:6.1f} s]")
+
+    solver = LinearSolver(cfg.solver.linear_solver)
+    timings = Timings()
+    completed, failure, error = False, None, None
+    try:
+        run_steps(model, on_increment, solver=solver, timings=timings)
+        completed = True
+    except StepFailure as exc:
+        failure, error = str(exc), exc
+    finally:
+        table = coil_lengths(rows, L0, L_loaded[0] if L_loaded else None)
+        heat = [d for d in table if d["step"] == 2 and d["stroke_percent"] != ""]
+        wall = time.perf_counter() - t_start
+        summary = {
+            "completed": completed,
+            "failure": failure,
+            "inputs": to_dict(resolved),
+            "mesh": {"kind": cfg.mesh.kind, "nodes": len(model.mesh.nodes),
+                     "elements": model.mesh.n_elements,
+                     "elements_by_type": {eb.kind: len(eb.connectivity) for eb in model.mesh.blocks},
+                     "layers": model.mesh.layers, "dof": st.n_dofs, "matrix_nnz": st.nnz},
+            "timings_s": {"total": wall, "meshing": model.mesh_seconds,
+                          "setup": t_setup - model.mesh_seconds, "assembly": timings.assembly,
+                          "factorization": timings.factorize, "linear_solve": timings.solve,
+                          "newton_iterations": timings.iterations},
+            "linear_solver": solver.kind,
+            "peak_rss_mb": _peak_rss_mb(),
+            "length_initial_mm": L0,
+            "length_loaded_mm": L_loaded[0] if L_loaded else None,
+            "peak_stroke_percent": max((d["stroke_percent"] for d in heat), default=None),
+            "final": table[-1] if table else None,
+            "increments": len(table),
+            "versions": versions(),
+        }
+        write_json(out / "summary.json", summary)
+        if cfg.output.plot and heat:
+            g = cfg.geometry
+            plot_stroke(out / "stroke.png", table,
+                        f"D {g.coil_diameter:g}, d {g.fiber_diameter:g}, p {g.pitch:g} mm, "
+                        f"α_f {cfg.twist.surface_angle:g}°, {cfg.twist.chirality}, P {ld.load:g} N")
+    if error is not None:
+        raise error
+    return RunResult(table, summary, completed)

@@ -1,0 +1,93 @@
+"""Newton–Raphson with a backtracking line search, for one load / temperature increment."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import Solver
+from ..fem.assembly import State, Structure
+from .linear import LinearSolveError, LinearSolver
+
+__all__ = ["NewtonStatus", "newton", "Timings"]
+
+
+@dataclass
+class Timings:
+    assembly: float = 0.0
+    factorize: float = 0.0
+    solve: float = 0.0
+    iterations: int = 0
+
+
+@dataclass
+class NewtonStatus:
+    converged: bool
+    iterations: int
+    residuals: list[float] = field(default_factory=list)  #: N, reduced residual norm per iteration
+    message: str = ""
+
+
+def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, opts: Solver,
+           solver: LinearSolver, timings: Timings) -> tuple[State, NewtonStatus]:
+    """Equilibrium at fixed load and temperature, starting from state. Returns the new state
+    (the input state if not converged) and the status.
+
+    Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
+    <= utol (mm; rad for the reference rotation)."""
+    t0 = time.perf_counter()
+    r, data, energy = structure.assemble(state, C, Eth, ref_force, True)
+    timings.assembly += time.perf_counter() - t0
+    rn = float(np.linalg.norm(r))
+    status = NewtonStatus(False, 0, [rn])
+    tol = max(opts.rtol * rn, opts.atol)
+    if rn <= opts.atol:
+        status.converged = True
+        return state, status
+    current = state
+    for it in range(1, opts.max_iterations + 1):
+        status.iterations = it
+        timings.iterations += 1
+        f0, s0 = solver.timings["factorize"], solver.timings["solve"]
+        try:
+            du = solver.solve(structure.upper_matrix(data), structure.matrix(data), -r)
+        except LinearSolveError as exc:
+            status.message = str(exc)
+            return state, status
+        timings.factorize += solver.timings["factorize"] - f0
+        timings.solve += solver.timings["solve"] - s0
+        step = 1.0
+        t0 = time.perf_counter()
+        trial = structure.update(current, du, step)
+        r_t, data_t, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
+        rn_t = float(np.linalg.norm(r_t))
+        if opts.line_search:
+            # The problem is conservative: a step is accepted when it lowers the residual norm or
+            # gives sufficient decrease of the potential energy (Armijo); only if both fail is it
+            # halved. A pure residual-norm merit would choke the first iterations of a soft coil.
+            slope = float(r @ du)
+            tries = 0
+            while tries < 6 and not (
+                    np.isfinite(rn_t) and (rn_t <= (1.0 - 1e-4 * step) * rn
+                                           or (slope < 0 and energy_t <= energy + 1e-4 * step * slope))):
+                step *= 0.5
+                tries += 1
+                trial = structure.update(current, du, step)
+                r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
+                rn_t = float(np.linalg.norm(r_t))
+            if tries:
+                r_t, data_t, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
+        timings.assembly += time.perf_counter() - t0
+        status.residuals.append(rn_t)
+        if not np.isfinite(rn_t) or rn_t > 1e8 * max(rn, 1.0):
+            status.message = f"diverged: residual {rn_t:.3g} N at iteration {it}"
+            return state, status
+        current, r, data, rn, energy = trial, r_t, data_t, rn_t, energy_t
+        if rn <= tol and step * float(np.abs(du).max()) <= opts.utol:
+            status.converged = True
+            return current, status
+    status.message = (f"not converged in {opts.max_iterations} iterations "
+                      f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
+    return state, status

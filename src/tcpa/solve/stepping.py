@@ -1,0 +1,94 @@
+"""The isobaric test's two steps (DESIGN §5): ramp the load at T0, then ramp the temperature with
+the load held. Increments are cut back (halved) when Newton fails and grow back afterwards."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..fem.assembly import State
+from ..fem.model import CoilModel
+from .linear import LinearSolver
+from .newton import NewtonStatus, Timings, newton
+
+__all__ = ["Increment", "StepFailure", "run_steps", "schedule"]
+
+
+@dataclass(frozen=True)
+class Increment:
+    """One converged increment."""
+
+    step: int  #: 1 = load, 2 = heat
+    temperature: float  #: °C
+    load: float  #: N
+    status: NewtonStatus
+
+
+class StepFailure(RuntimeError):
+    def __init__(self, step: int, target: str, status: NewtonStatus):
+        self.step, self.target, self.status = step, target, status
+        last = status.residuals[-1] if status.residuals else float("nan")
+        super().__init__(f"step {step}, increment to {target}: Newton failed after the maximum "
+                         f"cut-backs (last residual {last:.3g} N; {status.message})")
+
+
+def schedule(start: float, end: float, step: float) -> list[float]:
+    """Target values from start (excluded) to end (included) every `step` (last one shorter)."""
+    n = int(np.ceil(abs(end - start) / step - 1e-9))
+    return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
+
+
+def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None],
+              state: State | None = None, start: tuple[int, float] | None = None,
+              solver: LinearSolver | None = None, timings: Timings | None = None) -> State:
+    """Run both steps, calling on_increment after every converged increment.
+
+    start = (step, value) resumes after a converged increment: value is the load factor in
+    step 1 or the temperature in step 2.
+    """
+    cfg = model.config
+    ld, opts = cfg.loading, cfg.solver
+    st = model.structure
+    solver = solver or LinearSolver(opts.linear_solver)
+    timings = timings if timings is not None else Timings()
+    state = state or State(np.zeros_like(model.mesh.nodes))
+
+    def ramp(step: int, x0: float, targets: list[float], T_of, P_of):
+        nonlocal state
+        x = x0
+        for target in targets:
+            dx_full = target - x
+            dx = dx_full
+            cuts = 0
+            while x != target:
+                if abs(dx) >= abs(target - x) * (1 - 1e-9):
+                    dx = target - x
+                x_new = x + dx
+                T, P = T_of(x_new), P_of(x_new)
+                C, E = model.material_arrays(T)
+                new, status = newton(st, state, C, E, np.array([0.0, 0.0, -P]), opts, solver, timings)
+                if status.converged:
+                    state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
+                    on_increment(Increment(step, T, P, status), state)
+                    if cuts:
+                        dx = min(abs(2 * dx), abs(dx_full)) * np.sign(dx_full)
+                        cuts -= 1
+                else:
+                    cuts += 1
+                    if cuts > opts.max_cutbacks:
+                        raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
+                                          status)
+                    dx = 0.5 * dx
+        return x
+
+    step0, value0 = start if start is not None else (1, 0.0)
+    if step0 == 1:
+        lam_targets = [t for t in schedule(0.0, 1.0, 1.0 / ld.load_increments) if t > value0 + 1e-12]
+        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load)
+        value0 = ld.T0
+    T_targets = [t for t in schedule(ld.T0, ld.T_end, ld.temperature_step)
+                 if (t - value0) * np.sign(ld.T_end - ld.T0) > 1e-9]
+    ramp(2, value0, T_targets, lambda T: T, lambda T: ld.load)
+    return state

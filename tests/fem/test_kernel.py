@@ -1,0 +1,104 @@
+"""Patch test, objectivity, free thermal expansion and tangent vs finite differences."""
+
+import numpy as np
+import pytest
+
+from tcpa.config import Config
+from tcpa.fem.model import green_thermal_strain
+from tcpa.materials import fiber_material
+from tcpa.orientation import rotate_stiffness, rotate_strain, stress_rotation
+
+from tests.support import assemble_global, blocks_of
+
+
+def _random_rotation(seed):
+    Q = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))[0]
+    return Q * np.sign(np.linalg.det(Q))
+
+
+def _material(block, T=80.0, eps=None, seed=3):
+    """Uniform rotated nylon: C (ne,nq,6,6), Eth (ne,nq,6), frame Q."""
+    ne, nq = block.shape
+    Q = np.broadcast_to(_random_rotation(seed), (ne * nq, 3, 3))
+    fib = fiber_material(Config())
+    C = rotate_stiffness(stress_rotation(Q), fib.stiffness(T)).reshape(ne, nq, 6, 6)
+    e = np.zeros(3) if eps is None else green_thermal_strain(eps)
+    E = rotate_strain(Q, e).reshape(ne, nq, 6)
+    return np.ascontiguousarray(C), np.ascontiguousarray(E), Q[0]
+
+
+@pytest.mark.parametrize("which", ["helix_mesh", "straight_mesh"])
+def test_patch_homogeneous_deformation_has_no_interior_forces(which, request):
+    centerline, mesh = request.getfixturevalue(which)
+    blocks = blocks_of(mesh)
+    A = np.array([[0.02, -0.01, 0.03], [0.015, -0.02, 0.01], [-0.01, 0.025, 0.04]])
+    u = mesh.nodes @ A.T
+    F = np.eye(3) + A
+    f = np.zeros(3 * len(mesh.nodes))
+    for b in blocks:
+        C, E, _ = _material(b)
+        fb, _, _ = assemble_global(b, u, C, E, len(mesh.nodes))
+        f += fb
+    f = f.reshape(-1, 3)
+    # nodes on the outer surface carry traction; strictly interior nodes must carry none
+    radial = np.abs(np.linalg.norm(mesh.nodes - centerline.section_to_space(
+        mesh.node_param, 0 * mesh.node_param, 0 * mesh.node_param), axis=1) - 0.5) > 1e-9
+    ends = np.zeros(len(mesh.nodes), bool)
+    ends[mesh.node_groups["top"]] = ends[mesh.node_groups["bottom"]] = True
+    interior = radial & ~ends
+    assert interior.sum() > 20
+    scale = np.abs(f).max()
+    assert scale > 1e-3
+    assert np.abs(f[interior]).max() < 1e-10 * scale
+    # and the total force vanishes (self-equilibrated uniform stress)
+    assert np.abs(f.sum(axis=0)).max() < 1e-10 * scale
+
+
+def test_objectivity_rigid_rotation_gives_zero_stress(helix_mesh):
+    _, mesh = helix_mesh
+    R = _random_rotation(7)
+    u = mesh.nodes @ R.T - mesh.nodes
+    for b in blocks_of(mesh):
+        C, E, _ = _material(b)
+        fb, fe, _ = assemble_global(b, u, C, E, len(mesh.nodes))
+        assert np.abs(fe).max() < 1e-10
+
+
+@pytest.mark.parametrize("convention", ["integral", "secant"])
+def test_free_thermal_expansion_of_rotated_anisotropic_material(helix_mesh, convention):
+    _, mesh = helix_mesh
+    fib = fiber_material(Config())
+    T = 122.0
+    eps = fib.thermal_strains(T, 23.0, convention, 23.0)
+    for b in blocks_of(mesh):
+        C, E, Q = _material(b, T, eps)
+        U = Q @ np.diag(1 + eps) @ Q.T  # the free stretch, exactly 1 + ε along each material axis
+        u = mesh.nodes @ U.T - mesh.nodes
+        fb, fe, _ = assemble_global(b, u, C, E, len(mesh.nodes))
+        assert np.abs(fe).max() < 1e-10
+        # and a wrong expansion is not stress free
+        fb, fe, _ = assemble_global(b, 0.5 * u, C, E, len(mesh.nodes))
+        assert np.abs(fe).max() > 1e-4
+
+
+def test_element_tangent_matches_central_differences(helix_mesh):
+    _, mesh = helix_mesh
+    rng = np.random.default_rng(11)
+    u = 0.05 * rng.normal(size=mesh.nodes.shape)
+    for b in blocks_of(mesh):
+        fib = fiber_material(Config())
+        C, E, _ = _material(b, 60.0, fib.thermal_strains(60.0, 23.0, "integral", 23.0))
+        _, fe, Ke = assemble_global(b, u, C, E, len(mesh.nodes), want_tangent=True)
+        e = 0
+        nodes = b.conn[e]
+        h = 1e-6
+        fd = np.empty_like(Ke[e])
+        for j in range(3 * len(nodes)):
+            up, um = u.copy(), u.copy()
+            up[nodes[j // 3], j % 3] += h
+            um[nodes[j // 3], j % 3] -= h
+            _, fp, _ = assemble_global(b, up, C, E, len(mesh.nodes))
+            _, fm, _ = assemble_global(b, um, C, E, len(mesh.nodes))
+            fd[:, j] = (fp[e] - fm[e]) / (2 * h)
+        assert np.linalg.norm(fd - Ke[e]) < 1e-6 * np.linalg.norm(Ke[e])
+        assert np.allclose(Ke[e], Ke[e].T)

@@ -65,3 +65,37 @@ def test_chirality_sign():
     c = config_from_dict({"geometry": {"handedness": "left"}, "twist": {"chirality": "heterochiral"}})
     assert c.geometry.sign == -1 and c.fiber_twist_sign == 1
     assert default_config().fiber_twist_sign == 1
+
+
+from hypothesis import given, settings, strategies as st
+
+from tcpa.config import SECTIONS
+from dataclasses import fields as _fields
+
+_KEYS = {name: [f.name for f in _fields(cls)] + ["bogus"] for name, cls in SECTIONS.items()}
+_values = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+                    st.lists(st.floats(-1, 1), max_size=4), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+@st.composite
+def _documents(draw):
+    doc = {}
+    for name in draw(st.lists(st.sampled_from(list(_KEYS) + ["nosuch"]), max_size=4, unique=True)):
+        keys = _KEYS.get(name, ["x"])
+        table = {}
+        for key in draw(st.lists(st.sampled_from(keys), max_size=4, unique=True)):
+            v = draw(_values)
+            if v is not None:
+                table[key] = v
+        doc[name] = table
+    return doc
+
+
+@settings(max_examples=300, deadline=None)
+@given(_documents())
+def test_loader_never_raises_anything_but_config_error(doc):
+    try:
+        config_from_dict(doc)
+    except ConfigError as exc:
+        assert str(exc).split(" = ")[0] == exc.key

@@ -176,7 +176,10 @@ class Solver:
                      _real(0, 1, True, True))
     atol: float = _f(1e-9, "N, absolute residual tolerance", _real(0, lo_open=True))
     utol: float = _f(1e-7, "mm, tolerance on the largest Newton correction", _real(0, lo_open=True))
-    line_search: bool = _f(True, "backtracking line search on the residual norm", ("bool",))
+    line_search: bool = _f(True, "backtracking line search (residual norm or energy decrease)", ("bool",))
+    refactor_ratio: float = _f(0.0, "reuse the factorised tangent while each iteration cuts the residual "
+                               "below this ratio (0 = full Newton, a new tangent every iteration)",
+                               _real(0, 1, hi_open=True))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
     linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite) or 'superlu'",
                             ("choice", ["pardiso", "superlu"]))

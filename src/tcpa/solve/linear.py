@@ -29,6 +29,8 @@ class LinearSolver:
         self._analysed = False
         self.timings = {"factorize": 0.0, "solve": 0.0}
         self.factorizations = 0
+        self._sol = None
+        self._full = None
         if kind == "pardiso":
             try:
                 from pypardiso import PyPardisoSolver
@@ -37,9 +39,9 @@ class LinearSolver:
             except (ImportError, OSError):
                 self.kind = "superlu"
 
-    def solve(self, upper: sp.csr_matrix, full: sp.csr_matrix, b: np.ndarray,
-              refine: int = 2) -> np.ndarray:
-        """Solve K x = b; upper is the upper triangle of K (PARDISO), full the whole K."""
+    def factorize(self, upper: sp.csr_matrix, full: sp.csr_matrix) -> None:
+        """Factorise K (upper: its upper triangle, for PARDISO; full: all of it, for the refinement
+        and SuperLU). The factors are kept for solve() until the next factorize()."""
         t0 = time.perf_counter()
         if self.kind == "pardiso":
             ps = self._pardiso
@@ -49,28 +51,32 @@ class LinearSolver:
             except Exception as exc:  # PyPardisoError: structurally singular or out of memory
                 raise LinearSolveError(f"PARDISO factorisation failed: {exc}") from None
             self._analysed = True
-            t1 = time.perf_counter()
             ps.set_phase(33)
-            sol = lambda rhs: ps._call_pardiso(upper, np.asfortranarray(rhs[:, None]))[:, 0]  # noqa: E731
+            self._sol = lambda rhs: ps._call_pardiso(upper, np.asfortranarray(rhs[:, None]))[:, 0]
         else:
             try:
                 lu = spla.splu(full.tocsc())
             except RuntimeError as exc:
                 raise LinearSolveError(f"SuperLU factorisation failed: {exc}") from None
-            t1 = time.perf_counter()
-            sol = lu.solve
+            self._sol = lu.solve
+        self._full = full
         self.factorizations += 1
-        x = sol(b)
+        self.timings["factorize"] += time.perf_counter() - t0
+
+    def solve(self, b: np.ndarray, refine: int = 2) -> np.ndarray:
+        """x = K⁻¹ b with the last factorisation, refined against the full K."""
+        t0 = time.perf_counter()
+        x = self._sol(b)
+        bn = max(np.linalg.norm(b), 1e-300)
         for _ in range(refine):
-            res = b - full @ x
-            if np.linalg.norm(res) <= 1e-12 * max(np.linalg.norm(b), 1e-300):
+            res = b - self._full @ x
+            # PARDISO's perturbed pivots or SuperLU's rounding: refine only when it matters
+            if np.linalg.norm(res) <= 1e-10 * bn:
                 break
-            x = x + sol(res)
+            x = x + self._sol(res)
         if not np.all(np.isfinite(x)):
             raise LinearSolveError("linear solve produced non-finite values (singular tangent)")
-        t2 = time.perf_counter()
-        self.timings["factorize"] += t1 - t0
-        self.timings["solve"] += t2 - t1
+        self.timings["solve"] += time.perf_counter() - t0
         return x
 
     def release(self) -> None:

@@ -20,6 +20,7 @@ class Timings:
     factorize: float = 0.0
     solve: float = 0.0
     iterations: int = 0
+    factorizations: int = 0
 
 
 @dataclass
@@ -27,6 +28,7 @@ class NewtonStatus:
     converged: bool
     iterations: int
     residuals: list[float] = field(default_factory=list)  #: N, reduced residual norm per iteration
+    factorizations: int = 0
     message: str = ""
 
 
@@ -36,7 +38,11 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
     (the input state if not converged) and the status.
 
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
-    <= utol (mm; rad for the reference rotation)."""
+    <= utol (mm; rad for the reference rotation). With opts.refactor_ratio > 0 the factorised
+    tangent is kept while every iteration reduces the residual by at least that ratio
+    (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
+    assembled and factorised anew.
+    """
     t0 = time.perf_counter()
     r, data, energy = structure.assemble(state, C, Eth, ref_force, True)
     timings.assembly += time.perf_counter() - t0
@@ -52,7 +58,11 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         timings.iterations += 1
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
-            du = solver.solve(structure.upper_matrix(data), structure.matrix(data), -r)
+            if data is not None:
+                solver.factorize(structure.upper_matrix(data), structure.matrix(data))
+                status.factorizations += 1
+                timings.factorizations += 1
+            du = solver.solve(-r)
         except LinearSolveError as exc:
             status.message = str(exc)
             return state, status
@@ -61,7 +71,7 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         step = 1.0
         t0 = time.perf_counter()
         trial = structure.update(current, du, step)
-        r_t, data_t, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
+        r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
         rn_t = float(np.linalg.norm(r_t))
         if opts.line_search:
             # The problem is conservative: a step is accepted when it lowers the residual norm or
@@ -77,15 +87,19 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
                 trial = structure.update(current, du, step)
                 r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
                 rn_t = float(np.linalg.norm(r_t))
-            if tries:
-                r_t, data_t, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
-        timings.assembly += time.perf_counter() - t0
         status.residuals.append(rn_t)
         if not np.isfinite(rn_t) or rn_t > 1e8 * max(rn, 1.0):
+            timings.assembly += time.perf_counter() - t0
             status.message = f"diverged: residual {rn_t:.3g} N at iteration {it}"
             return state, status
-        current, r, data, rn, energy = trial, r_t, data_t, rn_t, energy_t
-        if rn <= tol and step * float(np.abs(du).max()) <= opts.utol:
+        converged = rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol
+        keep = opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
+        data = None
+        if not converged and not keep:
+            r_t, data, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
+        timings.assembly += time.perf_counter() - t0
+        current, r, rn, energy = trial, r_t, rn_t, energy_t
+        if converged:
             status.converged = True
             return current, status
     status.message = (f"not converged in {opts.max_iterations} iterations "

@@ -13,7 +13,7 @@ from ..fem.model import CoilModel
 from .linear import LinearSolver
 from .newton import NewtonStatus, Timings, newton
 
-__all__ = ["Increment", "StepFailure", "run_steps", "schedule"]
+__all__ = ["Increment", "StepFailure", "extrapolate", "run_steps", "schedule"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,17 @@ def schedule(start: float, end: float, step: float) -> list[float]:
     return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
 
 
+def extrapolate(structure, state: State, previous: State, factor: float) -> State:
+    """state + factor (state - previous): a first guess for the next increment (u, u_ref and the
+    rotation vector ψ are all additive coordinates)."""
+    guess = State(state.u + factor * (state.u - previous.u),
+                  state.u_ref + factor * (state.u_ref - previous.u_ref),
+                  state.psi + factor * (state.psi - previous.psi))
+    guess.psi[structure.fixed_ref[3:]] = 0.0
+    structure.apply_reference(guess)
+    return guess
+
+
 def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None],
               state: State | None = None, start: tuple[int, float] | None = None,
               solver: LinearSolver | None = None, timings: Timings | None = None) -> State:
@@ -58,6 +69,7 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None]
     def ramp(step: int, x0: float, targets: list[float], T_of, P_of):
         nonlocal state
         x = x0
+        previous: tuple[float, State] | None = None  # the last converged (x, state) of this step
         for target in targets:
             dx_full = target - x
             dx = dx_full
@@ -68,8 +80,15 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None]
                 x_new = x + dx
                 T, P = T_of(x_new), P_of(x_new)
                 C, E = model.material_arrays(T)
-                new, status = newton(st, state, C, E, np.array([0.0, 0.0, -P]), opts, solver, timings)
+                force = np.array([0.0, 0.0, -P])
+                new, status = None, None
+                if previous is not None:  # linear extrapolation of the path as the first guess
+                    guess = extrapolate(st, state, previous[1], dx / (x - previous[0]))
+                    new, status = newton(st, guess, C, E, force, opts, solver, timings)
+                if status is None or not status.converged:
+                    new, status = newton(st, state, C, E, force, opts, solver, timings)
                 if status.converged:
+                    previous = (x, state)
                     state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
                     on_increment(Increment(step, T, P, status), state)
                     if cuts:

@@ -75,3 +75,12 @@ def test_bad_config_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0
     assert "geometry.pitch" in r.stderr and "-2" in r.stderr
+
+
+def test_temperature_outside_cte_data_is_a_warning_not_an_error(tmp_path):
+    from tcpa.config import config_from_dict, config_warnings
+
+    cfg = config_from_dict({"loading": {"T_end": 140.0}})
+    (w,) = config_warnings(cfg)
+    assert "loading.T_end = 140 °C" in w and "extrapolated" in w
+    assert config_warnings(config_from_dict({"loading": {"T_end": 90.0}})) == []

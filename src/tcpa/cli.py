@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
-from .config import ConfigError, default_config, default_toml, load_config
+from .config import ConfigError, config_warnings, default_config, default_toml, load_config
 
 __all__ = ["main"]
 
@@ -18,6 +19,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("config", nargs="?", help="TOML config file (default: the built-in validation case)")
     r.add_argument("-o", "--output", default="results", help="output folder (default: ./results)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run in the output folder from its last converged increment")
     c = sub.add_parser("config", help="print a config")
     g = c.add_mutually_exclusive_group(required=True)
     g.add_argument("--default", action="store_true", help="the default config, with comments")
@@ -40,11 +43,20 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"tcpa: error: {exc}", file=sys.stderr)
         return 2
-    from .runner import run
+    for line in config_warnings(cfg):
+        print(f"tcpa: warning: {line}", file=sys.stderr)
+    from .runner import ResumeError, run
     from .solve.stepping import StepFailure
 
+    def _terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)  # SIGTERM ends the run as cleanly as Ctrl-C
     try:
-        result = run(cfg, Path(args.output), progress=not args.quiet)
+        result = run(cfg, Path(args.output), progress=not args.quiet, resume=args.resume)
+    except ResumeError as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 2
     except StepFailure as exc:
         print(f"tcpa: error: {exc}; the converged increments are in {args.output}/", file=sys.stderr)
         return 3

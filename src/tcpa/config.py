@@ -25,6 +25,7 @@ __all__ = [
     "Solver",
     "Output",
     "load_config",
+    "config_warnings",
     "config_from_dict",
     "default_config",
     "default_toml",
@@ -134,6 +135,9 @@ class Material:
                        "(preset [-7.711e-9, -4.941e-7, -7.591e-6])", ("poly",), True)
     alpha22: list = _f(None, "1/°C, radial CTE polynomial [c2, c1, c0] "
                        "(preset [8.288e-9, 9.698e-7, 1.408e-4])", ("poly",), True)
+    cte_data_range: list = _f([-150.0, 100.0], "°C, [low, high] temperatures of the data the CTE "
+                              "fit rests on; outside it the fit is extrapolated (a warning, not an "
+                              "error)", ("range",))
 
 
 @dataclass(frozen=True)
@@ -257,6 +261,12 @@ def _check_value(key: str, value: Any, check: tuple) -> Any:
                        for v in value)):
             raise ConfigError(key, value, "must be a list of 3 finite numbers [c2, c1, c0]")
         return [float(v) for v in value]
+    if kind == "range":
+        if (not isinstance(value, list) or len(value) != 2
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                       for v in value) or value[0] >= value[1]):
+            raise ConfigError(key, value, "must be a list [low, high] of 2 finite numbers, low < high")
+        return [float(v) for v in value]
     raise AssertionError(kind)
 
 
@@ -323,6 +333,18 @@ def load_config(path: str | Path) -> Config:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("<file>", str(path), f"is not valid TOML ({exc})") from None
     return config_from_dict(data)
+
+
+def config_warnings(cfg: Config) -> list[str]:
+    """Valid but noteworthy inputs, one line each."""
+    out = []
+    lo, hi = cfg.material.cte_data_range
+    for key in ("T0", "T_end"):
+        T = getattr(cfg.loading, key)
+        if not lo <= T <= hi:
+            out.append(f"loading.{key} = {T:g} °C is outside the CTE fit's data range "
+                       f"[{lo:g}, {hi:g}] °C: the fit is extrapolated there")
+    return out
 
 
 def default_config() -> Config:

@@ -115,7 +115,9 @@ class FieldWriter:
     so it always describes complete data. ParaView opens it with its XDMF readers."""
 
     def __init__(self, path: Path, points: np.ndarray, cells: list[tuple[str, np.ndarray]],
-                 cell_data: dict[str, list[np.ndarray]]):
+                 cell_data: dict[str, list[np.ndarray]], keep: int = 0):
+        """keep > 0 reopens an existing series (a resumed run) and keeps its first `keep`
+        increments, dropping any later ones."""
         import h5py
 
         self.path = Path(path)
@@ -126,12 +128,20 @@ class FieldWriter:
                                for k, c in cells])
         self.cell_data = {k: np.concatenate(v) for k, v in cell_data.items()}
         self.times: list[float] = []
+        self.topology_size = len(topo)
+        if keep and self.h5_path.exists():
+            with h5py.File(self.h5_path, "a") as h5:
+                for name in list(h5):
+                    if name.startswith("step_") and int(name[5:]) >= keep:
+                        del h5[name]
+            self.times = [float(k + 1) for k in range(keep)]
+            self.write()
+            return
         with h5py.File(self.h5_path, "w") as h5:
             h5["mesh/points"] = points
             h5["mesh/topology"] = topo.astype(np.int64)
             for k, v in self.cell_data.items():
                 h5[f"mesh/{k}"] = v
-        self.topology_size = len(topo)
 
     @property
     def steps(self) -> list[float]:

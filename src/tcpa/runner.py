@@ -4,7 +4,10 @@ summary.json and config.resolved.toml into the output folder."""
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import importlib.metadata
+import io
 import platform
 import resource
 import sys
@@ -21,9 +24,14 @@ from .materials import resolved_config
 from .results import CurveRow, FieldWriter, coil_lengths, plot_stroke, write_atomic, write_curve, write_json
 from .solve.linear import LinearSolver
 from .solve.newton import Timings
+from .fem.assembly import State
 from .solve.stepping import Increment, StepFailure, run_steps
 
-__all__ = ["RunResult", "run", "versions"]
+__all__ = ["RunResult", "ResumeError", "run", "versions", "config_hash"]
+
+
+class ResumeError(RuntimeError):
+    pass
 
 
 def versions() -> dict[str, str]:
@@ -47,13 +55,43 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def run(cfg: Config, out_dir: str | Path, progress: bool = True) -> RunResult:
+def config_hash(resolved: Config) -> str:
+    """Identity of a run: the resolved config and the code version."""
+    return hashlib.sha256((to_toml(resolved, comments=False) + __version__).encode()).hexdigest()[:16]
+
+
+def _save_checkpoint(path: Path, key: str, rows: list[CurveRow], L_loaded: list[float], inc: Increment,
+                     state: State, previous, n_fields: int) -> None:
+    arrays = dict(key=np.array(key), rows=np.array([dataclasses.astuple(r) for r in rows], dtype=float),
+                  L_loaded=np.array(L_loaded, dtype=float), step=np.array(inc.step),
+                  value=np.array(inc.value), u=state.u, u_ref=state.u_ref, psi=state.psi,
+                  n_fields=np.array(n_fields))
+    if previous is not None:
+        arrays.update(prev_value=np.array(previous[0]), prev_u=previous[1].u,
+                      prev_u_ref=previous[1].u_ref, prev_psi=previous[1].psi)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def run(cfg: Config, out_dir: str | Path, progress: bool = True, resume: bool = False) -> RunResult:
     """Run cfg, writing its results into out_dir. Raises StepFailure (after writing every converged
-    increment) when an increment cannot converge even after the cut-backs."""
+    increment) when an increment cannot converge even after the cut-backs.
+
+    After every converged increment the state is checkpointed (checkpoint.npz, atomically); with
+    resume=True a run of the same resolved config continues from its last checkpoint."""
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     resolved = resolved_config(cfg)
+    key = config_hash(resolved)
+    ckpt_path = out / "checkpoint.npz"
+    ckpt = None
+    if resume and ckpt_path.exists():
+        ckpt = dict(np.load(ckpt_path))
+        if str(ckpt["key"]) != key:
+            raise ResumeError(f"{ckpt_path} belongs to another configuration or code version; "
+                              "run without --resume (or into another folder)")
     write_atomic(out / "config.resolved.toml",
                  "# the fully resolved configuration of this run\n" + to_toml(resolved, comments=False))
     log = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else (lambda msg: None)
@@ -64,17 +102,30 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True) -> RunResult:
     log(f"tcpa: {len(model.mesh.nodes)} nodes, {model.mesh.n_elements} elements, {st.n_dofs} DOF "
         f"(mesh {model.mesh_seconds:.1f} s, setup {t_setup:.1f} s)")
     L0 = model.length
+    if ckpt is None:
+        write_curve(out / "curve.csv", [])  # the header, so that even a first-increment failure leaves a curve
     rows: list[CurveRow] = []
     L_loaded: list[float] = []
+    start = state0 = previous0 = None
+    if ckpt is not None:
+        rows = [CurveRow(int(r[0]), *map(float, r[1:5]), int(r[5])) for r in ckpt["rows"]]
+        L_loaded = [float(x) for x in ckpt["L_loaded"]]
+        start = (int(ckpt["step"]), float(ckpt["value"]))
+        state0 = State(ckpt["u"], ckpt["u_ref"], ckpt["psi"])
+        if "prev_u" in ckpt:
+            previous0 = (float(ckpt["prev_value"]), State(ckpt["prev_u"], ckpt["prev_u_ref"], ckpt["prev_psi"]))
+        log(f"tcpa: resuming after increment {len(rows)} (step {start[0]}, "
+            f"{'load factor' if start[0] == 1 else 'T'} = {start[1]:g})")
     cells = [(eb.kind, eb.connectivity) for eb in model.mesh.blocks]
     fields = (FieldWriter(out / "fields.xdmf", model.mesh.nodes, cells,
                           {"annulus": [eb.annulus.astype(np.int64) for eb in model.mesh.blocks],
                            "core": [eb.core.astype(np.int64) for eb in model.mesh.blocks],
-                           "a1": model.element_axis()})
+                           "a1": model.element_axis()},
+                          keep=int(ckpt["n_fields"]) if ckpt is not None else 0)
               if cfg.output.xdmf else None)
     ld = cfg.loading
 
-    def on_increment(inc: Increment, state) -> None:
+    def on_increment(inc: Increment, state, previous) -> None:
         length = L0 - state.u_ref[2]
         rows.append(CurveRow(inc.step, inc.temperature, inc.load, length,
                              float(np.degrees(state.psi[2])), inc.status.iterations))
@@ -84,6 +135,8 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True) -> RunResult:
         write_curve(out / "curve.csv", table)
         if fields is not None:
             fields.add(float(len(rows)), state.u, inc.temperature)
+        _save_checkpoint(ckpt_path, key, rows, L_loaded, inc, state, previous,
+                         len(fields.times) if fields is not None else 0)
         d = table[-1]
         stroke = f"{d['stroke_percent']:7.3f} %" if d["stroke_percent"] != "" else "    –    "
         log(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  P = {inc.load:.4g} N  "
@@ -94,7 +147,10 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True) -> RunResult:
     timings = Timings()
     completed, failure, error = False, None, None
     try:
-        run_steps(model, on_increment, solver=solver, timings=timings)
+        if ckpt is not None and rows:
+            write_curve(out / "curve.csv", coil_lengths(rows, L0, L_loaded[0] if L_loaded else None))
+        run_steps(model, on_increment, state=state0, start=start, previous=previous0,
+                  solver=solver, timings=timings)
         completed = True
     except StepFailure as exc:
         failure, error = str(exc), exc

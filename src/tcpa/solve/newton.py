@@ -92,7 +92,9 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
             timings.assembly += time.perf_counter() - t0
             status.message = f"diverged: residual {rn_t:.3g} N at iteration {it}"
             return state, status
-        converged = rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol
+        # converged: residual and correction both small, or the residual a thousand times
+        # below its tolerance (then the next correction would be negligible)
+        converged = rn_t <= 1e-3 * tol or (rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol)
         keep = opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
         data = None
         if not converged and not keep:

@@ -21,6 +21,7 @@ class Increment:
     """One converged increment."""
 
     step: int  #: 1 = load, 2 = heat
+    value: float  #: the step's parameter: load factor (step 1) or temperature (step 2)
     temperature: float  #: °C
     load: float  #: N
     status: NewtonStatus
@@ -51,13 +52,16 @@ def extrapolate(structure, state: State, previous: State, factor: float) -> Stat
     return guess
 
 
-def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None],
+def run_steps(model: CoilModel, on_increment: Callable[[Increment, State, tuple | None], None],
               state: State | None = None, start: tuple[int, float] | None = None,
+              previous: tuple[float, State] | None = None,
               solver: LinearSolver | None = None, timings: Timings | None = None) -> State:
-    """Run both steps, calling on_increment after every converged increment.
+    """Run both steps, calling on_increment(increment, state, previous) after every converged
+    increment; previous = (value, state) of the increment before it in the same step (the
+    predictor's memory), or None.
 
-    start = (step, value) resumes after a converged increment: value is the load factor in
-    step 1 or the temperature in step 2.
+    start = (step, value) and previous resume after a converged increment: value is the load
+    factor in step 1 or the temperature in step 2.
     """
     cfg = model.config
     ld, opts = cfg.loading, cfg.solver
@@ -66,10 +70,9 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None]
     timings = timings if timings is not None else Timings()
     state = state or State(np.zeros_like(model.mesh.nodes))
 
-    def ramp(step: int, x0: float, targets: list[float], T_of, P_of):
+    def ramp(step: int, x0: float, targets: list[float], T_of, P_of, previous):
         nonlocal state
         x = x0
-        previous: tuple[float, State] | None = None  # the last converged (x, state) of this step
         for target in targets:
             dx_full = target - x
             dx = dx_full
@@ -90,7 +93,7 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None]
                 if status.converged:
                     previous = (x, state)
                     state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
-                    on_increment(Increment(step, T, P, status), state)
+                    on_increment(Increment(step, x, T, P, status), state, previous)
                     if cuts:
                         dx = min(abs(2 * dx), abs(dx_full)) * np.sign(dx_full)
                         cuts -= 1
@@ -105,9 +108,9 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State], None]
     step0, value0 = start if start is not None else (1, 0.0)
     if step0 == 1:
         lam_targets = [t for t in schedule(0.0, 1.0, 1.0 / ld.load_increments) if t > value0 + 1e-12]
-        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load)
-        value0 = ld.T0
+        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load, previous)
+        value0, previous = ld.T0, None
     T_targets = [t for t in schedule(ld.T0, ld.T_end, ld.temperature_step)
                  if (t - value0) * np.sign(ld.T_end - ld.T0) > 1e-9]
-    ramp(2, value0, T_targets, lambda T: T, lambda T: ld.load)
+    ramp(2, value0, T_targets, lambda T: T, lambda T: ld.load, previous)
     return state

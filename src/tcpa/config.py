@@ -16,6 +16,7 @@ from typing import Any
 __all__ = [
     "ConfigError",
     "Config",
+    "Fiber",
     "Geometry",
     "Twist",
     "Material",
@@ -58,7 +59,16 @@ def _real(lo: float = -math.inf, hi: float = math.inf, lo_open=False, hi_open=Fa
 
 @dataclass(frozen=True)
 class Model:
-    kind: str = _f("coil", "what is modelled: 'coil' (the TCPA)", ("choice", ["coil"]))
+    kind: str = _f("coil", "what is modelled: 'coil' (the TCPA) or 'fiber' (the straight twisted "
+                   "precursor fiber, DESIGN §7)", ("choice", ["coil", "fiber"]))
+
+
+@dataclass(frozen=True)
+class Fiber:
+    length: float = _f(None, "mm, length of the straight fiber (default 40 r_f)", _real(0, lo_open=True), True)
+    end_rotation: str = _f("free", "top end's rotation about the fiber axis: 'free' (torsional "
+                           "actuation) or 'fixed' (blocked torque)", ("choice", ["free", "fixed"]))
+    layers: int = _f(40, "element layers along the fiber", ("int", 2, 4096))
 
 
 @dataclass(frozen=True)
@@ -151,7 +161,8 @@ class Core:
 
 @dataclass(frozen=True)
 class Loading:
-    load: float = _f(0.1, "N, axial force P at the bottom reference point, along -z (0 = free actuation)",
+    load: float = _f(0.1, "N, axial force P at the reference point: coil: at the bottom end along -z; "
+                     "fiber: at the top end along +z (0 = free actuation)",
                      _real(0))
     T0: float = _f(23.0, "°C, initial, stress-free temperature", _real(-273.15, lo_open=True))
     T_end: float = _f(122.0, "°C, final temperature of the heating step", _real(-273.15, lo_open=True))
@@ -196,7 +207,7 @@ class Output:
 
 
 SECTIONS: dict[str, type] = {
-    "model": Model, "geometry": Geometry, "twist": Twist, "material": Material, "core": Core,
+    "model": Model, "fiber": Fiber, "geometry": Geometry, "twist": Twist, "material": Material, "core": Core,
     "loading": Loading, "mesh": Mesh, "solver": Solver, "output": Output,
 }
 
@@ -204,6 +215,7 @@ SECTIONS: dict[str, type] = {
 @dataclass(frozen=True)
 class Config:
     model: Model = field(default_factory=Model)
+    fiber: Fiber = field(default_factory=Fiber)
     geometry: Geometry = field(default_factory=Geometry)
     twist: Twist = field(default_factory=Twist)
     material: Material = field(default_factory=Material)
@@ -286,15 +298,8 @@ def _section(name: str, cls: type, data: Any) -> Any:
 
 def _check_model(cfg: Config) -> None:
     g, core = cfg.geometry, cfg.core
-    if g.fiber_diameter >= g.coil_diameter:
-        raise ConfigError("geometry.fiber_diameter", g.fiber_diameter,
-                          f"must be < geometry.coil_diameter = {g.coil_diameter:g} (else the tube "
-                          "self-intersects)")
-    closed = g.fiber_diameter / math.cos(g.helix_angle)
-    if g.pitch <= closed:
-        raise ConfigError("geometry.pitch", g.pitch,
-                          f"must be > d / cos ψ = {closed:.4g} mm so that the turns do not overlap "
-                          "(a closed coil needs contact, not yet available)")
+    if cfg.model.kind == "coil":
+        _check_coil(g)
     if core.radius >= g.fiber_radius:
         raise ConfigError("core.radius", core.radius, f"must be < fiber radius {g.fiber_radius:g} mm")
     ld = cfg.loading
@@ -306,6 +311,18 @@ def _check_model(cfg: Config) -> None:
     from .materials import check_material  # local import: materials sits above config
 
     check_material(cfg)
+
+
+def _check_coil(g: Geometry) -> None:
+    if g.fiber_diameter >= g.coil_diameter:
+        raise ConfigError("geometry.fiber_diameter", g.fiber_diameter,
+                          f"must be < geometry.coil_diameter = {g.coil_diameter:g} (else the tube "
+                          "self-intersects)")
+    closed = g.fiber_diameter / math.cos(g.helix_angle)
+    if g.pitch <= closed:
+        raise ConfigError("geometry.pitch", g.pitch,
+                          f"must be > d / cos ψ = {closed:.4g} mm so that the turns do not overlap "
+                          "(a closed coil needs contact, not yet available)")
 
 
 def config_from_dict(data: dict) -> Config:

@@ -233,4 +233,7 @@ def resolved_config(cfg):
     c = cfg.core
     core = dataclasses.replace(c, **{k: (getattr(c, k) if getattr(c, k) is not None else v)
                                      for k, v in EPOXY.items()})
-    return dataclasses.replace(cfg, material=mat, core=core)
+    fiber = cfg.fiber
+    if fiber.length is None:
+        fiber = dataclasses.replace(fiber, length=40.0 * cfg.geometry.fiber_radius)
+    return dataclasses.replace(cfg, material=mat, core=core, fiber=fiber)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -14,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CurveRow", "CURVE_COLUMNS", "write_atomic", "write_curve", "write_json", "plot_stroke",
+__all__ = ["CurveRow", "CURVE_COLUMNS", "FIBER_COLUMNS", "write_atomic", "write_curve", "write_json", "plot_stroke",
            "FieldWriter", "coil_lengths"]
 
 CURVE_COLUMNS = ["step", "temperature", "load", "length", "strain_loaded", "strain_initial",
                  "stroke_percent", "rotation_deg", "newton_iterations"]
+FIBER_COLUMNS = ["twist_rate", "axial_strain", "torque"]  #: rad/mm, -, N·mm (kind = "fiber")
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:
@@ -46,6 +48,9 @@ class CurveRow:
     length: float  #: mm
     rotation_deg: float  #: reference point's rotation about z, degrees
     newton_iterations: int
+    twist_rate: float = math.nan  #: rad/mm between the measuring sections (fiber)
+    axial_strain: float = math.nan  #: between the measuring sections (fiber)
+    torque: float = math.nan  #: N·mm, moment about z applied by the support at the reference point
 
 
 def coil_lengths(rows: list[CurveRow], L0: float, L_loaded: float | None) -> list[dict]:
@@ -57,6 +62,8 @@ def coil_lengths(rows: list[CurveRow], L0: float, L_loaded: float | None) -> lis
         d = dict(step=r.step, temperature=r.temperature, load=r.load, length=r.length,
                  strain_loaded="", strain_initial=(r.length - L0) / L0, stroke_percent="",
                  rotation_deg=r.rotation_deg, newton_iterations=r.newton_iterations)
+        if not math.isnan(r.twist_rate):
+            d.update(twist_rate=r.twist_rate, axial_strain=r.axial_strain, torque=r.torque)
         if L_loaded is not None:
             s = (r.length - L_loaded) / L_loaded
             d["strain_loaded"], d["stroke_percent"] = s, -100.0 * s
@@ -66,7 +73,8 @@ def coil_lengths(rows: list[CurveRow], L0: float, L_loaded: float | None) -> lis
 
 def write_curve(path: Path, table: list[dict]) -> None:
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=CURVE_COLUMNS, lineterminator="\n")
+    columns = CURVE_COLUMNS + (FIBER_COLUMNS if table and "twist_rate" in table[0] else [])
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     w.writeheader()
     for d in table:
         w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in d.items()})

@@ -108,7 +108,8 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True, resume: bool = 
     L_loaded: list[float] = []
     start = state0 = previous0 = None
     if ckpt is not None:
-        rows = [CurveRow(int(r[0]), *map(float, r[1:5]), int(r[5])) for r in ckpt["rows"]]
+        rows = [CurveRow(int(r[0]), *map(float, r[1:5]), int(r[5]), *map(float, r[6:]))
+                for r in ckpt["rows"]]
         L_loaded = [float(x) for x in ckpt["L_loaded"]]
         start = (int(ckpt["step"]), float(ckpt["value"]))
         state0 = State(ckpt["u"], ckpt["u_ref"], ckpt["psi"])
@@ -126,9 +127,13 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True, resume: bool = 
     ld = cfg.loading
 
     def on_increment(inc: Increment, state, previous) -> None:
-        length = L0 - state.u_ref[2]
+        length = model.length_of(state)
+        extra = {}
+        if model.kind == "fiber":
+            eps, kappa = model.fiber_measures(state)
+            extra = dict(twist_rate=kappa, axial_strain=eps, torque=float(st.reaction[5]))
         rows.append(CurveRow(inc.step, inc.temperature, inc.load, length,
-                             float(np.degrees(state.psi[2])), inc.status.iterations))
+                             float(np.degrees(state.psi[2])), inc.status.iterations, **extra))
         if inc.step == 1 and abs(inc.load - ld.load) <= 1e-12 * max(ld.load, 1.0) and not L_loaded:
             L_loaded.append(length)
         table = coil_lengths(rows, L0, L_loaded[0] if L_loaded else None)

@@ -268,6 +268,7 @@ class Structure:
                     data[self.rp_row_pos[3 + k, rp + 3 + m]] += H[k, m]
             data[self.fixed_pos] = 0.0
             data[self.diag_pos[self.fixed_ref]] = 1.0
+        self.reaction = r[self.rp: self.rp + 6].copy()  # at held DOFs: the support's force / moment
         r[self.rp + np.flatnonzero(self.fixed_ref)] = 0.0
         return r, (data if want_tangent else None), energy
 

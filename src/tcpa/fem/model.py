@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config
-from ..geometry import Helix
+from ..geometry import Helix, Straight
 from ..materials import core_material, fiber_material
 from ..mesh import FiberMesh, swept_mesh
 from ..orientation import Frames, material_frames, rotate_stiffness, rotate_strain, stress_rotation
@@ -26,7 +26,7 @@ def green_thermal_strain(eps: np.ndarray) -> np.ndarray:
 @dataclass
 class CoilModel:
     config: Config
-    centerline: Helix
+    centerline: Helix | Straight
     mesh: FiberMesh
     blocks: list[QuadratureBlock]
     frames: list[Frames]  #: per block, flattened over (element, quadrature point)
@@ -35,6 +35,46 @@ class CoilModel:
     fiber: object
     core: object
     mesh_seconds: float
+    load_direction: float  #: ±1: the load acts along load_direction · e_z at the reference point
+
+    @property
+    def kind(self) -> str:
+        return self.config.model.kind
+
+    def load_vector(self, P: float) -> np.ndarray:
+        """N, the reference point's external force for a load P."""
+        return np.array([0.0, 0.0, self.load_direction * P])
+
+    def length_of(self, state) -> float:
+        """mm, distance between the end faces' centres along z: L0 + (±) u_z(reference point)."""
+        return self.length + self.load_direction * float(state.u_ref[2])
+
+    def sections(self) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray]]:
+        """Straight fiber: the two node layers nearest z = L/4 and 3L/4, as (z, node indices)."""
+        z = self.mesh.node_param
+        L = self.centerline.param_end
+        out = []
+        for target in (0.25 * L, 0.75 * L):
+            zl = z[np.argmin(np.abs(z - target))]
+            out.append((float(zl), np.flatnonzero(np.abs(z - zl) < 1e-9 * L)))
+        return out[0], out[1]
+
+    def fiber_measures(self, state) -> tuple[float, float]:
+        """Straight fiber: (axial strain, twist rate in rad/mm) between the two sections: the
+        change of the sections' mean axial displacement and mean rotation about z per length."""
+        (z1, n1), (z2, n2) = self.sections()
+
+        def section(nodes):
+            X = self.mesh.nodes[nodes]
+            x = X + state.u[nodes]
+            far = np.hypot(X[:, 0], X[:, 1]) > 1e-9
+            ang = np.arctan2(X[far, 0] * x[far, 1] - X[far, 1] * x[far, 0],
+                             X[far, 0] * x[far, 0] + X[far, 1] * x[far, 1])
+            return state.u[nodes, 2].mean(), ang.mean()
+
+        w1, p1 = section(n1)
+        w2, p2 = section(n2)
+        return (w2 - w1) / (z2 - z1), (p2 - p1) / (z2 - z1)
 
     @property
     def reference_point(self) -> np.ndarray:
@@ -42,7 +82,9 @@ class CoilModel:
 
     @property
     def length(self) -> float:
-        """mm, unloaded length L0 = N p."""
+        """mm, unloaded length: N p for the coil, the fiber's length for the straight fiber."""
+        if isinstance(self.centerline, Straight):
+            return self.centerline.length
         return self.config.geometry.length
 
     def material_arrays(self, T: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -76,11 +118,20 @@ class CoilModel:
 
 
 def build_model(cfg: Config) -> CoilModel:
+    """The coil (clamped top, rigid loaded bottom) or, for model.kind = 'fiber', the straight
+    fiber along +z (clamped bottom, rigid top with its reference point on the axis, pulled along
+    +z, rotation about z free or held)."""
     g, tw, ms = cfg.geometry, cfg.twist, cfg.mesh
     t0 = time.perf_counter()
-    helix = Helix(g.coil_radius, g.pitch, g.sign, g.turns)
-    layers = max(1, int(np.ceil(ms.per_turn * g.turns - 1e-9)))
-    mesh = swept_mesh(helix, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
+    fiber_kind = cfg.model.kind == "fiber"
+    if fiber_kind:
+        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
+        centerline = Straight(length)
+        layers = cfg.fiber.layers
+    else:
+        centerline = Helix(g.coil_radius, g.pitch, g.sign, g.turns)
+        layers = max(1, int(np.ceil(ms.per_turn * g.turns - 1e-9)))
+    mesh = swept_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
                       ms.per_annulus, layers)
     mesh_seconds = time.perf_counter() - t0
     blocks, frames, cores = [], [], []
@@ -89,18 +140,25 @@ def build_model(cfg: Config) -> CoilModel:
         qb = quadrature_block(eb.kind, eb.connectivity, mesh.nodes, mesh.node_param, ms.integration)
         ne, nq = qb.shape
         ann = np.repeat(eb.annulus, nq)
-        fr = material_frames(helix, qb.X.reshape(-1, 3), qb.param.ravel(), g.fiber_radius,
+        fr = material_frames(centerline, qb.X.reshape(-1, 3), qb.param.ravel(), g.fiber_radius,
                              tw.surface_angle, s, tw.sampling, ann, tw.partitions)
         blocks.append(qb)
         frames.append(fr)
         cores.append(np.repeat(eb.core, nq))
     fixed = np.zeros(6, dtype=bool)
-    if cfg.loading.end == "paper":
-        fixed[5] = True  # rotation about the coil axis
+    if fiber_kind:
+        fixed[[0, 1, 3, 4]] = True  # by symmetry; u_z and (if free) the rotation about z remain
+        fixed[5] = cfg.fiber.end_rotation == "fixed"
+        structure = Structure(mesh.nodes, blocks, mesh.node_groups["bottom"], mesh.node_groups["top"],
+                              centerline.point(length), fixed)
+        direction = 1.0
     else:
-        fixed[[0, 1, 3, 4, 5]] = True  # linear guide: only u_z free
-    ref = helix.point(0.0)
-    structure = Structure(mesh.nodes, blocks, mesh.node_groups["top"], mesh.node_groups["bottom"],
-                          ref, fixed)
-    return CoilModel(cfg, helix, mesh, blocks, frames, cores, structure, fiber_material(cfg),
-                     core_material(cfg), mesh_seconds)
+        if cfg.loading.end == "paper":
+            fixed[5] = True  # rotation about the coil axis
+        else:
+            fixed[[0, 1, 3, 4, 5]] = True  # linear guide: only u_z free
+        structure = Structure(mesh.nodes, blocks, mesh.node_groups["top"], mesh.node_groups["bottom"],
+                              centerline.point(0.0), fixed)
+        direction = -1.0
+    return CoilModel(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
+                     core_material(cfg), mesh_seconds, direction)

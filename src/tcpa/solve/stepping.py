@@ -83,7 +83,7 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State, tuple 
                 x_new = x + dx
                 T, P = T_of(x_new), P_of(x_new)
                 C, E = model.material_arrays(T)
-                force = np.array([0.0, 0.0, -P])
+                force = model.load_vector(P)
                 new, status = None, None
                 if previous is not None:  # linear extrapolation of the path as the first guess
                     guess = extrapolate(st, state, previous[1], dx / (x - previous[0]))

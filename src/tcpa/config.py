@@ -180,7 +180,7 @@ class Mesh:
     around: int = _f(12, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
     per_annulus: int = _f(1, "element divisions through each annulus", ("int", 1, 16))
     per_turn: int = _f(16, "element divisions along the fiber per coil turn", ("int", 4, 1024))
-    integration: str = _f("full", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 3x2)",
+    integration: str = _f("full", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2)",
                           ("choice", ["full", "reduced"]))
 
 

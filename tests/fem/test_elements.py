@@ -43,3 +43,43 @@ def test_quadrature_volume_and_exactness(kind, volume, integration):
     else:
         exact = 2 * (1 / 12)  # ∫_tri r² = 1/12, × ∫ dz = 2
         assert (W * P[:, 0] ** 2).sum() == pytest.approx(exact)
+        assert len(W) == (18 if integration == "full" else 12)
+
+
+def _zero_modes(kind_or_mesh, integration):
+    from tcpa.fem.assembly import quadrature_block
+    from tcpa.materials import isotropic_compliance, stiffness_from_compliance
+    from tests.support import assemble_global
+
+    if isinstance(kind_or_mesh, str):
+        X = reference_nodes(kind_or_mesh).copy()
+        blocks = [quadrature_block(kind_or_mesh, np.arange(len(X))[None], X, np.zeros(len(X)), integration)]
+    else:
+        from tests.support import blocks_of
+
+        X = kind_or_mesh.nodes
+        blocks = blocks_of(kind_or_mesh, integration)
+    K = np.zeros((3 * len(X), 3 * len(X)))
+    for b in blocks:
+        ne, nq = b.shape
+        C = np.broadcast_to(stiffness_from_compliance(isotropic_compliance(100.0, 0.3)), (ne, nq, 6, 6)).copy()
+        _, _, Ke = assemble_global(b, np.zeros_like(X), C, np.zeros((ne, nq, 6)), len(X), True)
+        dofs = (3 * b.conn[:, :, None] + np.arange(3)).reshape(ne, -1)
+        for e in range(ne):
+            K[np.ix_(dofs[e], dofs[e])] += Ke[e]
+    w = np.linalg.eigvalsh(K)
+    return int((w < 1e-9 * w.max()).sum())
+
+
+@pytest.mark.parametrize("kind,integration,expected", [
+    ("hexahedron20", "full", 6), ("wedge15", "full", 6), ("wedge15", "reduced", 6),
+    ("hexahedron20", "reduced", 12),  # the 2x2x2 hexahedron's known spurious modes, alone ...
+])
+def test_single_element_zero_energy_modes(kind, integration, expected):
+    assert _zero_modes(kind, integration) == expected
+
+
+def test_reduced_integration_mesh_has_only_rigid_modes(helix_mesh):
+    # ... do not communicate: an assembled mesh has only the 6 rigid-body modes
+    _, mesh = helix_mesh
+    assert _zero_modes(mesh, "reduced") == 6

@@ -61,7 +61,9 @@ def quadrature(kind: str, integration: str) -> tuple[np.ndarray, np.ndarray]:
         P = np.array([[a, b, c] for c in x for b in x for a in x])
         W = np.array([wa * wb * wc for wc in w for wb in w for wa in w])
         return P, W
-    tri_pts, tri_w = _triangle_rule(6 if integration == "full" else 3)
+    # the wedge keeps the 6-point triangle rule in both: 3 points × 2 would leave zero-energy
+    # modes (6 points · 6 strains < 39 deformation modes) that can spread through the centre ring
+    tri_pts, tri_w = _triangle_rule(6)
     z, wz = _gauss(3 if integration == "full" else 2)
     P = np.array([[r, s, c] for c in z for r, s in tri_pts])
     W = np.array([wt * wc for wc in wz for wt in tri_w])

@@ -22,16 +22,26 @@ import time
 from tcpa.config import Config, Loading, Mesh
 from tcpa.runner import run
 
-MESHES = [  # (around, per_annulus, per_turn, integration)
-    (8, 1, 8, "full"),
-    (8, 1, 8, "reduced"),
-    (8, 1, 16, "reduced"),
-    (12, 1, 12, "reduced"),
-    (12, 1, 16, "reduced"),
-    (12, 1, 16, "full"),
-    (16, 1, 24, "reduced"),
-    (16, 2, 32, "reduced"),
-]
+# A family refined uniformly around and along the fiber (h ∝ 1/k: around = 4k, per_turn = 8k,
+# one element per annulus, whose 0.1 mm width quadratic elements resolve), then checks of the
+# radial resolution and of full integration.
+FAMILY = [(8, 1, 16, "reduced"), (12, 1, 24, "reduced"), (16, 1, 32, "reduced")]  # k = 2, 3, 4
+CHECKS = [(16, 2, 32, "reduced"), (8, 1, 8, "reduced"), (8, 1, 16, "full")]
+MESHES = FAMILY + CHECKS
+
+
+def observed_order(h: list[float], s: list[float]) -> tuple[float, float]:
+    """Order p and extrapolated value from three (h, s) pairs, s = s∞ + c h^p (any ratios)."""
+    target = (s[0] - s[1]) / (s[1] - s[2])
+    f = lambda p: (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - target  # noqa: E731
+    lo, hi = 0.1, 12.0
+    if f(lo) * f(hi) > 0:
+        return math.nan, math.nan
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(lo) * f(mid) > 0 else (lo, mid)
+    p = 0.5 * (lo + hi)
+    return p, s[2] + (s[2] - s[1]) / ((h[1] / h[2]) ** p - 1)
 
 
 def main() -> None:
@@ -42,6 +52,7 @@ def main() -> None:
     meshes = json.loads(args.meshes) if args.meshes else MESHES
     print(f"cores: {os.cpu_count()}")
     print(f"{'around':>6} {'per_ann':>7} {'per_turn':>8} {'integr':>8} {'DOF':>8} {'stroke%':>10} {'wall s':>8}")
+    results = []
     for around, per_ann, per_turn, integ in meshes:
         cfg = Config(mesh=Mesh(around=around, per_annulus=per_ann, per_turn=per_turn, integration=integ),
                      loading=dataclasses.replace(Loading(), temperature_step=args.T_step, load_increments=2))
@@ -53,7 +64,15 @@ def main() -> None:
         s = res.summary
         print(f"{around:6d} {per_ann:7d} {per_turn:8d} {integ:>8} {s['mesh']['dof']:8d} "
               f"{s['final']['stroke_percent']:10.4f} {wall:8.1f}", flush=True)
-
+        results.append((around, per_turn, integ, s["final"]["stroke_percent"]))
+    fam = [r for r in results if (r[0], r[1], r[2]) in {(m[0], m[2], m[3]) for m in FAMILY}]
+    if len(fam) == 3:
+        h = [1.0 / (m[0] / 4) for m in fam]
+        p, s_inf = observed_order(h, [m[3] for m in fam])
+        print(f"observed order p = {p:.2f}; extrapolated stroke {s_inf:.4f} %")
+        for m in results:
+            print(f"  around {m[0]:3d} per_turn {m[1]:3d} {m[2]:>8}: {100 * (m[3] / s_inf - 1):+.3f} % "
+                  "from the extrapolated value")
 
 if __name__ == "__main__":
     main()

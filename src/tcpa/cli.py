@@ -21,6 +21,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.add_argument("--resume", action="store_true",
                    help="continue an interrupted run in the output folder from its last converged increment")
+    e = sub.add_parser("export-inp", help="write the model as an Abaqus / CalculiX input deck")
+    e.add_argument("config", nargs="?", help="TOML config file (default: the built-in case)")
+    e.add_argument("-o", "--output", default="model.inp", help="deck to write (default: model.inp)")
     c = sub.add_parser("config", help="print a config")
     g = c.add_mutually_exclusive_group(required=True)
     g.add_argument("--default", action="store_true", help="the default config, with comments")
@@ -43,6 +46,13 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"tcpa: error: {exc}", file=sys.stderr)
         return 2
+    if args.command == "export-inp":
+        from .export import write_inp
+        from .fem.model import build_model
+
+        path = write_inp(build_model(cfg), args.output)
+        print(f"tcpa: wrote {path}")
+        return 0
     for line in config_warnings(cfg):
         print(f"tcpa: warning: {line}", file=sys.stderr)
     from .runner import ResumeError, run

@@ -129,6 +129,10 @@ class Material:
     thermal_strain: str = _f("integral", "'integral' (ε = ∫α dT, default) or 'secant' "
                              "(ε = α(T)(T - T_ref) - α(T0)(T0 - T_ref), Abaqus' convention)",
                              ("choice", ["integral", "secant"]))
+    thermal_measure: str = _f("stretch", "thermal Green strain: 'stretch' (E_th = ε + ε²/2: a free "
+                              "body reaches the stretch 1 + ε exactly) or 'linear' (E_th = ε, as "
+                              "Abaqus / CalculiX subtract it; for comparisons)",
+                              ("choice", ["stretch", "linear"]))
     T_ref: float = _f(None, "°C, reference temperature of the secant CTE (default: loading.T0)",
                       _real(-273.15), optional=True)
     E11_glassy: float = _f(None, "MPa, axial modulus below Tg (preset 2390)", _real(0, lo_open=True), True)
@@ -177,10 +181,13 @@ class Loading:
 class Mesh:
     kind: str = _f("swept", "'swept': structured 20-node hexahedra / 15-node wedges along the fiber",
                    ("choice", ["swept"]))
-    around: int = _f(12, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
+    around: int = _f(8, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
     per_annulus: int = _f(1, "element divisions through each annulus", ("int", 1, 16))
     per_turn: int = _f(16, "element divisions along the fiber per coil turn", ("int", 4, 1024))
-    integration: str = _f("full", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2)",
+    orientation: str = _f("point", "material frames at every quadrature point ('point') or one per "
+                          "element at its centre ('element', as an Abaqus/CalculiX orientation "
+                          "distribution holds them)", ("choice", ["point", "element"]))
+    integration: str = _f("reduced", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2)",
                           ("choice", ["full", "reduced"]))
 
 
@@ -192,7 +199,7 @@ class Solver:
     atol: float = _f(1e-9, "N, absolute residual tolerance", _real(0, lo_open=True))
     utol: float = _f(1e-7, "mm, tolerance on the largest Newton correction", _real(0, lo_open=True))
     line_search: bool = _f(True, "backtracking line search (residual norm or energy decrease)", ("bool",))
-    refactor_ratio: float = _f(0.0, "reuse the factorised tangent while each iteration cuts the residual "
+    refactor_ratio: float = _f(0.3, "reuse the factorised tangent while each iteration cuts the residual "
                                "below this ratio (0 = full Newton, a new tangent every iteration)",
                                _real(0, 1, hi_open=True))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))

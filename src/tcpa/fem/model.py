@@ -18,9 +18,10 @@ from .assembly import QuadratureBlock, Structure, quadrature_block
 __all__ = ["CoilModel", "build_model", "green_thermal_strain"]
 
 
-def green_thermal_strain(eps: np.ndarray) -> np.ndarray:
-    """E_th = ε + ε²/2 along the material axes, so that a free body reaches the stretch 1 + ε."""
-    return eps + 0.5 * eps**2
+def green_thermal_strain(eps: np.ndarray, measure: str = "stretch") -> np.ndarray:
+    """E_th along the material axes from the engineering thermal strains ε: 'stretch':
+    ε + ε²/2, so that a free body reaches the stretch 1 + ε exactly; 'linear': ε (Abaqus')."""
+    return eps + 0.5 * eps**2 if measure == "stretch" else eps
 
 
 @dataclass
@@ -94,8 +95,8 @@ class CoilModel:
         T_ref = m.T_ref if m.T_ref is not None else ld.T0
         mats = [self.fiber, self.core]
         C_l = np.stack([mat.stiffness(T) for mat in mats])
-        E_l = np.stack([green_thermal_strain(mat.thermal_strains(T, ld.T0, m.thermal_strain, T_ref))
-                        for mat in mats])
+        E_l = np.stack([green_thermal_strain(mat.thermal_strains(T, ld.T0, m.thermal_strain, T_ref),
+                                             m.thermal_measure) for mat in mats])
         Cs, Es = [], []
         for b, fr, core in zip(self.blocks, self.frames, self.is_core):
             idx = core.astype(int)
@@ -139,9 +140,14 @@ def build_model(cfg: Config) -> CoilModel:
     for eb in mesh.blocks:
         qb = quadrature_block(eb.kind, eb.connectivity, mesh.nodes, mesh.node_param, ms.integration)
         ne, nq = qb.shape
-        ann = np.repeat(eb.annulus, nq)
-        fr = material_frames(centerline, qb.X.reshape(-1, 3), qb.param.ravel(), g.fiber_radius,
-                             tw.surface_angle, s, tw.sampling, ann, tw.partitions)
+        if ms.orientation == "point":
+            fr = material_frames(centerline, qb.X.reshape(-1, 3), qb.param.ravel(), g.fiber_radius,
+                                 tw.surface_angle, s, tw.sampling, np.repeat(eb.annulus, nq),
+                                 tw.partitions)
+        else:  # one frame per element, at the mean of its quadrature points, for every point
+            fe = material_frames(centerline, qb.X.mean(axis=1), qb.param.mean(axis=1), g.fiber_radius,
+                                 tw.surface_angle, s, tw.sampling, eb.annulus, tw.partitions)
+            fr = Frames(np.repeat(fe.Q, nq, axis=0), np.repeat(fe.alpha, nq), np.repeat(fe.rho, nq))
         blocks.append(qb)
         frames.append(fr)
         cores.append(np.repeat(eb.core, nq))

@@ -26,7 +26,7 @@ from tcpa.runner import run
 # one element per annulus, whose 0.1 mm width quadratic elements resolve), then checks of the
 # radial resolution and of full integration.
 FAMILY = [(8, 1, 16, "reduced"), (12, 1, 24, "reduced"), (16, 1, 32, "reduced")]  # k = 2, 3, 4
-CHECKS = [(16, 2, 32, "reduced"), (8, 1, 8, "reduced"), (8, 1, 16, "full")]
+CHECKS = [(8, 2, 16, "reduced"), (8, 1, 8, "reduced"), (8, 1, 16, "full")]
 MESHES = FAMILY + CHECKS
 
 

@@ -34,13 +34,15 @@ def main() -> None:
     ap.add_argument("--integration", default="reduced")
     ap.add_argument("--T-end", type=float, default=122.0)
     ap.add_argument("--T-step", type=float, default=5.0)
+    ap.add_argument("--end", default="paper", help="'paper' or 'guided' (CalculiX converges badly "
+                    "with the paper end's free rotations)")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
     doc = {"geometry": {"turns": args.turns},
            "mesh": {"around": args.around, "per_turn": args.per_turn, "orientation": "element",
                     "integration": args.integration},
            "material": {"thermal_strain": "secant", "thermal_measure": "linear"},
-           "loading": {"T_end": args.T_end, "temperature_step": args.T_step}}
+           "loading": {"T_end": args.T_end, "temperature_step": args.T_step, "end": args.end}}
     cfg = config_from_dict(doc)
     t0 = time.perf_counter()
     model = build_model(cfg)

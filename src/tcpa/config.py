@@ -179,8 +179,10 @@ class Loading:
 
 @dataclass(frozen=True)
 class Mesh:
-    kind: str = _f("swept", "'swept': structured 20-node hexahedra / 15-node wedges along the fiber",
-                   ("choice", ["swept"]))
+    kind: str = _f("swept", "'swept': structured 20-node hexahedra / 15-node wedges along the fiber; "
+                   "'tet': the paper's 10-node tetrahedra (gmsh), the section's arcs in `around` "
+                   "divisions, size annulus width / per_annulus, per_turn layers (coil only)",
+                   ("choice", ["swept", "tet"]))
     around: int = _f(8, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
     per_annulus: int = _f(1, "element divisions through each annulus", ("int", 1, 16))
     per_turn: int = _f(16, "element divisions along the fiber per coil turn", ("int", 4, 1024))
@@ -312,6 +314,11 @@ def _check_model(cfg: Config) -> None:
     ld = cfg.loading
     if ld.T_end == ld.T0:
         raise ConfigError("loading.T_end", ld.T_end, f"must differ from loading.T0 = {ld.T0:g}")
+    if cfg.mesh.kind == "tet" and cfg.model.kind != "coil":
+        raise ConfigError("mesh.kind", cfg.mesh.kind, "'tet' is available for model.kind = 'coil' only")
+    if cfg.mesh.kind == "tet" and (cfg.geometry.turns * 4) % 1:
+        raise ConfigError("geometry.turns", cfg.geometry.turns,
+                          "must be a multiple of 0.25 with mesh.kind = 'tet' (quarter-turn extrusions)")
     if cfg.mesh.around % 4:
         raise ConfigError("mesh.around", cfg.mesh.around, "must be a multiple of 4 (>= 8)")
     # the positive-definiteness of the material is checked where the material is built

@@ -25,7 +25,8 @@ from .fem.model import CoilModel
 __all__ = ["write_inp", "secant_coefficient"]
 
 _ABAQUS_TYPE = {("hexahedron20", "full"): "C3D20", ("hexahedron20", "reduced"): "C3D20R",
-                ("wedge15", "full"): "C3D15", ("wedge15", "reduced"): "C3D15"}
+                ("wedge15", "full"): "C3D15", ("wedge15", "reduced"): "C3D15",
+                ("tetra10", "full"): "C3D10", ("tetra10", "reduced"): "C3D10"}
 
 
 def secant_coefficient(material, T: float, T0: float, convention: str, T_ref: float) -> np.ndarray:

@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ElementBlock", "FiberMesh", "section_radii", "swept_mesh"]
+__all__ = ["ElementBlock", "FiberMesh", "section_radii", "swept_mesh", "tet_mesh"]
 
 
 @dataclass(frozen=True)
 class ElementBlock:
     """Elements of one type. kind: 'hexahedron20' or 'wedge15' (meshio names)."""
 
-    kind: str
+    kind: str  # 'hexahedron20', 'wedge15' or 'tetra10' (meshio names)
     connectivity: np.ndarray  #: (n_elements, n_nodes_per_element) node indices
     annulus: np.ndarray  #: (n_elements,) 1-based annulus id of each element
     core: np.ndarray  #: (n_elements,) True where the element is in the core
@@ -149,3 +149,123 @@ def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: fl
     }
     groups = {"bottom": even(0, np.arange(n2)), "top": even(L, np.arange(n2))}
     return FiberMesh(nodes, q, tuple(blocks), groups, faces, L)
+
+
+# gmsh 10-node tetrahedron → VTK / Abaqus C3D10: gmsh lists the edges (2,3) and (1,3) swapped
+_GMSH_TET10_TO_VTK = [0, 1, 2, 3, 4, 5, 6, 7, 9, 8]
+
+
+def tet_mesh(helix, fiber_radius: float, partitions: int, core_radius: float, around: int,
+             per_annulus: int, per_turn: int) -> FiberMesh:
+    """The paper's mesh kind: second-order tetrahedra from gmsh, conforming to the annuli (and
+    core). The section (circles as four arcs, `around` divisions around, size ≈ annulus width /
+    per_annulus inside) is built in the normal plane at θ = 0 and extruded by gmsh's screw
+    `twist` in quarter turns with per_turn/4 layers each, so every layer is an exact normal section
+    of the helix; the extruded prisms are split into tetrahedra, then raised to order 2."""
+    import gmsh
+
+    radii = section_radii(fiber_radius, partitions, core_radius, 1)[1:]
+    t, n, b = (v[0] for v in helix.frame(np.array([0.0])))
+    c0 = helix.point(np.array([0.0]))[0]
+    h = helix.handedness
+    quarter_layers = max(1, int(round(per_turn / 4)))
+    width = fiber_radius / partitions
+    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.NumThreads", 1)
+        gmsh.model.add("tcpa")
+        geo = gmsh.model.geo
+        centre = geo.addPoint(*c0)
+        loops, arcs_by_circle = [], []
+        for r in radii:
+            pts = [geo.addPoint(*(c0 + r * (np.cos(a) * n + np.sin(a) * b)), width / per_annulus)
+                   for a in (0, np.pi / 2, np.pi, 1.5 * np.pi)]
+            arcs = [geo.addCircleArc(pts[i], centre, pts[(i + 1) % 4]) for i in range(4)]
+            arcs_by_circle.append(arcs)
+            loops.append(geo.addCurveLoop(arcs))
+        surfaces = [geo.addPlaneSurface([loops[0]])]
+        for j in range(1, len(radii)):
+            surfaces.append(geo.addPlaneSurface([loops[j], loops[j - 1]]))
+        geo.synchronize()
+        for arcs in arcs_by_circle:
+            for a in arcs:
+                gmsh.model.mesh.setTransfiniteCurve(a, around // 4 + 1)
+        bottom = [(2, s) for s in surfaces]
+        ring_volumes: list[list[int]] = [[] for _ in surfaces]
+        current = bottom
+        n_quarters = int(round(4 * helix.turns))
+        for _ in range(n_quarters):
+            out = geo.twist(current, 0, 0, 0, 0, 0, helix.pitch / 4, 0, 0, 1, h * np.pi / 2,
+                            numElements=[quarter_layers], recombine=False)
+            # out: for each input surface, (top surface, volume, lateral surfaces ...)
+            tops, k = [], 0
+            for j in range(len(current)):
+                tops.append(out[k])
+                ring_volumes[j].append(out[k + 1][1])
+                k += 2 + (4 if j == 0 else 8)
+            current = tops
+        geo.synchronize()
+        for j, vols in enumerate(ring_volumes):
+            gmsh.model.addPhysicalGroup(3, vols, j + 1)
+        gmsh.model.addPhysicalGroup(2, [s for _, s in bottom], 1001)
+        gmsh.model.addPhysicalGroup(2, [s for _, s in current], 1002)
+        gmsh.model.mesh.generate(3)
+        gmsh.model.mesh.setOrder(2)
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        coords = coords.reshape(-1, 3)
+        conn_all, ring_of = [], []
+        for j, vols in enumerate(ring_volumes):
+            for v in vols:
+                etypes, _, enodes = gmsh.model.mesh.getElements(3, v)
+                for et, en in zip(etypes, enodes):
+                    if et != 11:  # 11: 10-node tetrahedron
+                        continue
+                    e = en.reshape(-1, 10)[:, _GMSH_TET10_TO_VTK]
+                    conn_all.append(e)
+                    ring_of.append(np.full(len(e), j))
+        face_nodes = {}
+        for name, tag in (("bottom", 1001), ("top", 1002)):
+            face_nodes[name] = gmsh.model.mesh.getNodesForPhysicalGroup(2, tag)[0]
+    finally:
+        gmsh.finalize()
+    conn_tags = np.vstack(conn_all)
+    used = np.unique(conn_tags)  # drop gmsh's unused (geometric centre) nodes
+    index = -np.ones(int(tags.max()) + 1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    keep = index[used]
+    nodes = coords[keep]
+    renum = -np.ones(int(tags.max()) + 1, dtype=np.int64)
+    renum[used] = np.arange(len(used))
+    conn = renum[conn_tags]
+    ring = np.concatenate(ring_of)
+    mid = np.concatenate([[0.5 * radii[0]], 0.5 * (radii[:-1] + radii[1:])])
+    ann = np.minimum((mid / width).astype(int) + 1, partitions)[ring]
+    core = (mid < core_radius)[ring]
+    # each node's centerline parameter: the polar angle, unwrapped onto the turn its height says
+    phi = np.arctan2(h * nodes[:, 1], nodes[:, 0])
+    guess = phi + 2 * np.pi * np.round((nodes[:, 2] / helix.k - phi) / (2 * np.pi))
+    param = helix.closest_param(nodes, guess)
+    # gmsh curves only boundary mid-edge nodes; interior ones sit on straight chords that cut
+    # across the curved fiber. Place every mid-edge node exactly: the screw mean of its two
+    # vertices in (θ, s1, s2), on the circle when both vertices lie on the same section circle.
+    _, nf, bf = helix.frame(param)
+    d = nodes - helix.point(param)
+    s1, s2 = np.einsum("ni,ni->n", d, nf), np.einsum("ni,ni->n", d, bf)
+    rho = np.hypot(s1, s2)
+    edges = [(0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3)]
+    for k, (i, j) in enumerate(edges):
+        a, c, m = conn[:, i], conn[:, j], conn[:, 4 + k]
+        q = 0.5 * (param[a] + param[c])
+        ms1, ms2 = 0.5 * (s1[a] + s1[c]), 0.5 * (s2[a] + s2[c])
+        on_circle = (np.abs(rho[a] - rho[c]) < 1e-9 * fiber_radius) & (
+            np.min(np.abs(rho[a][:, None] - radii[None, :]), axis=1) < 1e-9 * fiber_radius)
+        ang = np.arctan2(ms2, ms1)
+        ms1 = np.where(on_circle, rho[a] * np.cos(ang), ms1)
+        ms2 = np.where(on_circle, rho[a] * np.sin(ang), ms2)
+        nodes[m] = helix.section_to_space(q, ms1, ms2)
+        param[m] = q
+    groups = {k: renum[v] for k, v in face_nodes.items()}
+    layers = n_quarters * quarter_layers
+    block = ElementBlock("tetra10", conn, ann, core)
+    return FiberMesh(nodes, param, (block,), groups, {}, layers)

@@ -113,7 +113,7 @@ def plot_stroke(path: Path, table: list[dict], title: str) -> None:
     write_atomic(path, buf.getvalue())
 
 
-_XDMF_TYPE = {"wedge15": 0x28, "hexahedron20": 0x30}  # XDMF 'Mixed' topology codes
+_XDMF_TYPE = {"tetra10": 0x26, "wedge15": 0x28, "hexahedron20": 0x30}  # XDMF 'Mixed' topology codes
 
 
 class FieldWriter:

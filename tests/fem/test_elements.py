@@ -4,7 +4,7 @@ import pytest
 from tcpa.fem.elements import element_type, quadrature, reference_nodes
 
 
-@pytest.mark.parametrize("kind", ["hexahedron20", "wedge15"])
+@pytest.mark.parametrize("kind", ["hexahedron20", "wedge15", "tetra10"])
 def test_nodal_basis_and_partition_of_unity(kind):
     et = element_type(kind)
     N, dN = et.shape(reference_nodes(kind))
@@ -19,9 +19,9 @@ def test_nodal_basis_and_partition_of_unity(kind):
 
 
 def test_shape_gradient_matches_finite_difference():
-    for kind in ("hexahedron20", "wedge15"):
+    for kind in ("hexahedron20", "wedge15", "tetra10"):
         et = element_type(kind)
-        x = np.array([[0.21, 0.13, -0.3]])
+        x = np.array([[0.21, 0.13, 0.3]])
         _, dN = et.shape(x)
         h = 1e-6
         for d in range(3):
@@ -72,7 +72,7 @@ def _zero_modes(kind_or_mesh, integration):
 
 
 @pytest.mark.parametrize("kind,integration,expected", [
-    ("hexahedron20", "full", 6), ("wedge15", "full", 6), ("wedge15", "reduced", 6),
+    ("hexahedron20", "full", 6), ("wedge15", "full", 6), ("wedge15", "reduced", 6), ("tetra10", "full", 6),
     ("hexahedron20", "reduced", 12),  # the 2x2x2 hexahedron's known spurious modes, alone ...
 ])
 def test_single_element_zero_energy_modes(kind, integration, expected):
@@ -83,3 +83,10 @@ def test_reduced_integration_mesh_has_only_rigid_modes(helix_mesh):
     # ... do not communicate: an assembled mesh has only the 6 rigid-body modes
     _, mesh = helix_mesh
     assert _zero_modes(mesh, "reduced") == 6
+
+
+def test_tet_quadrature_integrates_quadratics():
+    P, W = quadrature("tetra10", "full")
+    assert W.sum() == pytest.approx(1 / 6)
+    assert (W * P[:, 0] ** 2).sum() == pytest.approx(1 / 60)  # ∫ x² over the unit tetrahedron
+    assert (W * P[:, 0] * P[:, 1]).sum() == pytest.approx(1 / 120)

@@ -1,4 +1,5 @@
-"""Quadratic solid elements: 20-node hexahedron and 15-node wedge (VTK / Abaqus node order).
+"""Quadratic solid elements: 20-node hexahedron, 15-node wedge and 10-node tetrahedron (VTK /
+Abaqus node order).
 
 Shape functions are the nodal (Lagrange-interpolating) basis of each element's serendipity
 polynomial space, obtained by inverting the Vandermonde matrix at the nodes; quadrature rules are
@@ -21,6 +22,8 @@ _HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
 _WEDGE_CORNERS = np.array([[0, 0, -1], [1, 0, -1], [0, 1, -1],
                            [0, 0, 1], [1, 0, 1], [0, 1, 1]], dtype=float)
 _WEDGE_EDGES = [(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5)]
+_TET_CORNERS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float)
+_TET_EDGES = [(0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3)]
 
 # exponents (i, j, k) of x^i y^j z^k spanning each element's space
 _HEX20_MONOMIALS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (0, 2, 0), (0, 0, 2),
@@ -31,9 +34,15 @@ _WEDGE15_MONOMIALS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (1,
                       (0, 1, 2)]
 
 
+_TET10_MONOMIALS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (0, 2, 0), (0, 0, 2),
+                    (1, 1, 0), (0, 1, 1), (1, 0, 1)]
+_SPACES = {"hexahedron20": (_HEX_CORNERS, _HEX_EDGES, _HEX20_MONOMIALS),
+           "wedge15": (_WEDGE_CORNERS, _WEDGE_EDGES, _WEDGE15_MONOMIALS),
+           "tetra10": (_TET_CORNERS, _TET_EDGES, _TET10_MONOMIALS)}
+
+
 def reference_nodes(kind: str) -> np.ndarray:
-    corners, edges = ((_HEX_CORNERS, _HEX_EDGES) if kind == "hexahedron20"
-                      else (_WEDGE_CORNERS, _WEDGE_EDGES))
+    corners, edges, _ = _SPACES[kind]
     mids = np.array([0.5 * (corners[a] + corners[b]) for a, b in edges])
     return np.vstack([corners, mids])
 
@@ -55,6 +64,10 @@ def _triangle_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def quadrature(kind: str, integration: str) -> tuple[np.ndarray, np.ndarray]:
     """Points (nq, 3) and weights (nq,) in reference coordinates."""
+    if kind == "tetra10":  # 4-point degree-2 rule (Abaqus C3D10's), volume 1/6, for both
+        a, b = 0.5854101966249685, 0.1381966011250105
+        P = np.array([[b, b, b], [a, b, b], [b, a, b], [b, b, a]])
+        return P, np.full(4, 1.0 / 24.0)
     if kind == "hexahedron20":
         n = 3 if integration == "full" else 2
         x, w = _gauss(n)
@@ -93,7 +106,7 @@ class ElementType:
 
 @lru_cache(maxsize=None)
 def element_type(kind: str) -> ElementType:
-    monos = _HEX20_MONOMIALS if kind == "hexahedron20" else _WEDGE15_MONOMIALS
+    monos = _SPACES[kind][2]
     nodes = reference_nodes(kind)
     e = np.array(monos)
     V = np.prod(nodes[:, None, :] ** e[None], axis=2)  # (n_nodes, nm): V[a, m] = x_a^m

@@ -11,7 +11,7 @@ import numpy as np
 from ..config import Config
 from ..geometry import Helix, Straight
 from ..materials import core_material, fiber_material
-from ..mesh import FiberMesh, swept_mesh
+from ..mesh import FiberMesh, swept_mesh, tet_mesh
 from ..orientation import Frames, material_frames, rotate_stiffness, rotate_strain, stress_rotation
 from .assembly import QuadratureBlock, Structure, quadrature_block
 
@@ -132,8 +132,12 @@ def build_model(cfg: Config) -> CoilModel:
     else:
         centerline = Helix(g.coil_radius, g.pitch, g.sign, g.turns)
         layers = max(1, int(np.ceil(ms.per_turn * g.turns - 1e-9)))
-    mesh = swept_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
-                      ms.per_annulus, layers)
+    if ms.kind == "tet":
+        mesh = tet_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
+                        ms.per_annulus, ms.per_turn)
+    else:
+        mesh = swept_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
+                          ms.per_annulus, layers)
     mesh_seconds = time.perf_counter() - t0
     blocks, frames, cores = [], [], []
     s = cfg.fiber_twist_sign

@@ -20,9 +20,9 @@ def main() -> None:
     print("\n## Straight fiber (d = 1 mm, L = 40 r_f) vs layered cylinder")
     print(f"{'T_end':>6} {'α_f':>5} {'n':>3} {'sampling':>10} {'end':>5} {'ε 3D':>12} {'ε exact':>12} "
           f"{'κ 3D rad/mm':>13} {'κ exact':>13} {'Δκ %':>7} {'M 3D N·mm':>10} {'M exact':>10} {'DOF':>6}")
-    cases = [(28.0, a, 5, "mean", "free") for a in (0.0, 31.0, 42.0, 60.0)]
-    cases += [(28.0, 42.0, 20, "mean", "free"), (28.0, 42.0, 5, "continuous", "free"),
-              (28.0, 31.0, 5, "outer", "free"), (28.0, 31.0, 5, "mean", "fixed"),
+    cases = [(28.0, a, n, smp, "free") for a in (0.0, 31.0, 42.0, 60.0)
+             for n, smp in ((5, "mean"), (20, "mean"), (5, "continuous"))]
+    cases += [(28.0, 31.0, 5, "outer", "free"), (28.0, 31.0, 5, "mean", "fixed"),
               (122.0, 31.0, 5, "mean", "free"), (122.0, 31.0, 5, "mean", "fixed"),
               (122.0, 42.0, 5, "mean", "free")]
     for T_end, a, n, smp, end in cases:

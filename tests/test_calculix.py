@@ -74,3 +74,14 @@ def test_straight_fiber_agrees_with_calculix(tmp_path):
            "material": {"thermal_strain": "secant", "thermal_measure": "linear"},
            "loading": {"load": 0.1, "T_end": 43.0, "temperature_step": 10.0, "load_increments": 1}}
     _compare(doc, tmp_path)
+
+
+@pytest.mark.xfail(strict=True, reason="open: at 23 → 122 °C a twisted fiber differs from CalculiX "
+                   "by 1.8 % (coil: 4 %), growing with twist and temperature; unexplained (issue 3)")
+def test_twisted_fiber_agrees_with_calculix_at_122C(tmp_path):
+    doc = {"model": {"kind": "fiber"}, "fiber": {"layers": 10, "end_rotation": "fixed"},
+           "twist": {"surface_angle": 42.0},
+           "mesh": {"around": 8, "orientation": "element", "integration": "full"},
+           "material": {"thermal_strain": "secant", "thermal_measure": "linear"},
+           "loading": {"load": 0.1, "T_end": 122.0, "temperature_step": 10.0, "load_increments": 1}}
+    _compare(doc, tmp_path)

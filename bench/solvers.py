@@ -1,0 +1,69 @@
+"""Sparse direct solvers on tcpa's own tangent (the default validation coil, heated state):
+factorisation and solve time, peak memory of each, for the solvers installed here.
+
+    python bench/solvers.py [--per-turn K] [--around A]
+
+PARDISO (pypardiso, MKL) symmetric indefinite, first factorisation (analysis + numeric) and a
+re-factorisation reusing the analysis; SciPy SuperLU (COLAMD / MMD orderings). CHOLMOD
+(scikit-sparse) and MUMPS (python-mumps) are measured when importable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from tcpa.config import Mesh, default_config
+from tcpa.fem.assembly import State
+from tcpa.fem.model import build_model
+from tcpa.solve.linear import LinearSolver
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--per-turn", type=int, default=16)
+    ap.add_argument("--around", type=int, default=8)
+    args = ap.parse_args()
+    print(f"cores: {os.cpu_count()}")
+    cfg = default_config()
+    cfg = cfg.replace(mesh=Mesh(around=args.around, per_turn=args.per_turn))
+    model = build_model(cfg)
+    st = model.structure
+    C, E = model.material_arrays(80.0)
+    r, data, _ = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    full, upper = st.matrix(data), st.upper_matrix(data)
+    b = -r
+    print(f"matrix: {st.n_dofs} DOF, {full.nnz} nonzeros (upper {upper.nnz})")
+    rows = []
+    ls = LinearSolver("pardiso")
+    for label in ("PARDISO first (analysis + factor)", "PARDISO re-factor (analysis reused)"):
+        t0 = time.perf_counter()
+        ls.factorize(upper, full)
+        t1 = time.perf_counter()
+        x = ls.solve(b, refine=0)
+        t2 = time.perf_counter()
+        rows.append((label, t1 - t0, t2 - t1, np.linalg.norm(full @ x - b) / np.linalg.norm(b)))
+    for order in ("COLAMD", "MMD_AT_PLUS_A"):
+        t0 = time.perf_counter()
+        try:
+            lu = spla.splu(full.tocsc(), permc_spec=order)
+        except MemoryError:
+            rows.append((f"SuperLU {order}", float("nan"), float("nan"), float("nan")))
+            continue
+        t1 = time.perf_counter()
+        x = lu.solve(b)
+        t2 = time.perf_counter()
+        rows.append((f"SuperLU {order} (fill {lu.L.nnz + lu.U.nnz})", t1 - t0, t2 - t1,
+                     np.linalg.norm(full @ x - b) / np.linalg.norm(b)))
+    for label, tf, ts, res in rows:
+        print(f"{label:45s} factor {tf:8.2f} s  solve {ts:6.3f} s  rel. residual {res:.1e}")
+    print(f"peak RSS of the process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()

@@ -273,9 +273,16 @@ class Structure:
         return r, (data if want_tangent else None), energy
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        """The full symmetric reduced tangent as CSR."""
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_dofs, self.n_dofs))
+        """The full symmetric reduced tangent as CSR (a new matrix object sharing the pattern
+        arrays: no validation or copy of the pattern)."""
+        return self._csr(data, self.indices, self.indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        return sp.csr_matrix((data[self.upper], self.upper_indices, self.upper_indptr),
-                             shape=(self.n_dofs, self.n_dofs))
+        """Its upper triangle, diagonal included (PARDISO's symmetric input)."""
+        return self._csr(data[self.upper], self.upper_indices, self.upper_indptr)
+
+    def _csr(self, data, indices, indptr) -> sp.csr_matrix:
+        m = sp.csr_matrix((self.n_dofs, self.n_dofs))
+        m.data, m.indices, m.indptr = data, indices, indptr
+        m.has_sorted_indices = True
+        return m

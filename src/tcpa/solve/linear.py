@@ -31,6 +31,8 @@ class LinearSolver:
         self.factorizations = 0
         self._sol = None
         self._full = None
+        self._pattern = None
+        self._ia = self._ja = None
         if kind == "pardiso":
             try:
                 from pypardiso import PyPardisoSolver
@@ -44,15 +46,17 @@ class LinearSolver:
         and SuperLU). The factors are kept for solve() until the next factorize()."""
         t0 = time.perf_counter()
         if self.kind == "pardiso":
-            ps = self._pardiso
-            ps.set_phase(22 if self._analysed else 12)
-            try:
-                ps._call_pardiso(upper, np.zeros((upper.shape[0], 1)))
-            except Exception as exc:  # PyPardisoError: structurally singular or out of memory
-                raise LinearSolveError(f"PARDISO factorisation failed: {exc}") from None
+            if self._pattern is not upper.indptr:  # a new pattern: 1-based index arrays, once
+                self._pattern = upper.indptr
+                self._ia = (upper.indptr + 1).astype(np.int32)
+                self._ja = (upper.indices + 1).astype(np.int32)
+                self._analysed = False
+            err = self._call(22 if self._analysed else 12, upper.data, np.zeros(upper.shape[0]))[1]
+            if err:
+                raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
             self._analysed = True
-            ps.set_phase(33)
-            self._sol = lambda rhs: ps._call_pardiso(upper, np.asfortranarray(rhs[:, None]))[:, 0]
+            data = upper.data
+            self._sol = lambda rhs: self._checked(self._call(33, data, rhs))
         else:
             try:
                 lu = spla.splu(full.tocsc())
@@ -62,6 +66,34 @@ class LinearSolver:
         self._full = full
         self.factorizations += 1
         self.timings["factorize"] += time.perf_counter() - t0
+
+    def _call(self, phase: int, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
+        """One call of MKL's pardiso() on the stored pattern (the binding's library handle and
+        solver memory; index arrays converted once per pattern rather than per call)."""
+        import ctypes
+
+        ps = self._pardiso
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        x = np.zeros_like(b)
+        err = ctypes.c_int32(0)
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        f64 = ctypes.POINTER(ctypes.c_double)
+        ps._mkl_pardiso(ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])),
+                        ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+                        ctypes.byref(ctypes.c_int32(ps.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+                        ctypes.byref(ctypes.c_int32(len(self._ia) - 1)), a.ctypes.data_as(f64),
+                        self._ia.ctypes.data_as(i32), self._ja.ctypes.data_as(i32),
+                        ps.perm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(1)),
+                        ps.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(0)),
+                        b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+        return x, err.value
+
+    @staticmethod
+    def _checked(result: tuple[np.ndarray, int]) -> np.ndarray:
+        x, err = result
+        if err:
+            raise LinearSolveError(f"PARDISO solve failed (error {err})")
+        return x
 
     def solve(self, b: np.ndarray, refine: int = 2) -> np.ndarray:
         """x = K⁻¹ b with the last factorisation, refined against the full K."""
@@ -81,5 +113,5 @@ class LinearSolver:
 
     def release(self) -> None:
         if self._pardiso is not None and self._analysed:
-            self._pardiso.free_memory(everything=True)
+            self._call(-1, np.zeros(len(self._ja)), np.zeros(len(self._ia) - 1))
             self._analysed = False

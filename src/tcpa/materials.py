@@ -210,7 +210,6 @@ def check_material(cfg) -> None:
         try:
             fib.stiffness(float(T))
         except ValueError as exc:
-            m = cfg.material
             raise ConfigError("material", f"nu12={fib.nu12:g}, nu23={fib.nu23:g} at T={T:.0f} °C",
                               f"elastic constants must give a positive-definite stiffness ({exc})") from None
     if cfg.core.radius > 0:

@@ -151,10 +151,6 @@ class FieldWriter:
             for k, v in self.cell_data.items():
                 h5[f"mesh/{k}"] = v
 
-    @property
-    def steps(self) -> list[float]:
-        return self.times
-
     def add(self, time: float, displacement: np.ndarray, temperature: float) -> None:
         import h5py
 

@@ -188,7 +188,6 @@ class Structure:
             lo, hi = self.indptr[rp + k], self.indptr[rp + k + 1]
             self.rp_row_pos[k, self.indices[lo:hi]] = np.arange(lo, hi)
         row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
-        self.row_of = row_of
         up = self.indices >= row_of
         self.upper = np.flatnonzero(up)
         self.upper_indptr = np.concatenate([[0], np.cumsum(np.bincount(row_of[up], minlength=self.n_dofs))])

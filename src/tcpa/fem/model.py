@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -50,6 +51,7 @@ class CoilModel:
         """mm, distance between the end faces' centres along z: L0 + (±) u_z(reference point)."""
         return self.length + self.load_direction * float(state.u_ref[2])
 
+    @cached_property
     def sections(self) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray]]:
         """Straight fiber: the two node layers nearest z = L/4 and 3L/4, as (z, node indices)."""
         z = self.mesh.node_param
@@ -63,7 +65,7 @@ class CoilModel:
     def fiber_measures(self, state) -> tuple[float, float]:
         """Straight fiber: (axial strain, twist rate in rad/mm) between the two sections: the
         change of the sections' mean axial displacement and mean rotation about z per length."""
-        (z1, n1), (z2, n2) = self.sections()
+        (z1, n1), (z2, n2) = self.sections
 
         def section(nodes):
             X = self.mesh.nodes[nodes]

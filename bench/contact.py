@@ -54,10 +54,10 @@ def _run(doc: dict, echo: bool = False):
     out = []
 
     def cb(inc, s, prev):
-        gap = probe.evaluate(st.nodes + s.u, False).gap
-        g = gap[np.isfinite(gap)]
+        cr = probe.evaluate(st.nodes + s.u, False)
+        g = cr.gap[np.isfinite(cr.gap)]
         out.append((inc.step, inc.temperature, model.length_of(s), g.min() if len(g) else math.nan,
-                    probe.total_force(gap) if st.contact else 0.0))
+                    probe.total_force(cr) if st.contact else 0.0))
         if echo and inc.step == 2:  # as it goes: a long closing run can be stopped at any time
             step, T, L, gmin, F = out[-1]
             print(f"  T {T:7.2f} °C  L {L:.4f} mm  min gap {gmin:+.5f} mm  contact force {F:.4f} N  "

@@ -141,10 +141,10 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True, resume: bool = 
         if st.contact is not None:
             cs = st.contact_state(state)
             near = cs.gap[np.isfinite(cs.gap)]
-            extra = dict(contact_force=st.contact.total_force(cs.gap),
+            extra = dict(contact_force=st.contact.total_force(cs),
                          contact_points=float((cs.gap < 0).sum()),
                          min_gap=float(near.min()) if len(near) else math.nan)
-            gap_n, p_n = st.contact.nodal_fields(cs.gap, len(model.mesh.nodes))
+            gap_n, p_n = st.contact.nodal_fields(cs, len(model.mesh.nodes))
             point_data = {"contact_gap": gap_n, "contact_pressure": p_n}
         rows.append(CurveRow(inc.step, inc.temperature, inc.load, length,
                              float(np.degrees(state.psi[2])), inc.status.iterations, **extra))

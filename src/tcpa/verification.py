@@ -213,7 +213,7 @@ def hertz_parallel_fibers(line_loads=(2.0, 4.0, 8.0), radius: float = 0.5, E: fl
         cr = st.contact_state(state)
         pts = contact.slave_points(nodes + state.u)
         on_b = body[surface.faces[contact.pt_face, 0]] == 1
-        pr = contact.pressure(cr.gap)
+        pr = contact.pressure(cr)
         sel = on_b & (pr > 0)
         y = pts[sel, 1] - state.u_ref[1]
         w = surface.weight.ravel()[sel]
@@ -277,6 +277,6 @@ def coil_compression(forces, pitch: float = 1.3, turns: float = 2.25, coil_diame
                 step *= 0.5
         cr = st.contact_state(state)
         g = cr.gap[np.isfinite(cr.gap)]
-        rows.append(CompressionRow(done, model.length_of(state), st.contact.total_force(cr.gap),
+        rows.append(CompressionRow(done, model.length_of(state), st.contact.total_force(cr),
                                    float(g.min()) if len(g) else math.inf))
     return rows

@@ -36,6 +36,15 @@ def test_outer_surface_area_and_outward_normals():
     assert g.min() == pytest.approx(2.0, abs=2e-3)
 
 
+def test_only_the_faces_at_the_end_caps_have_open_sides():
+    nodes, surf = two_fibers(3.0, layers=3)
+    n_open = surf.open_side.sum(axis=1)
+    at_end = np.isin(np.arange(len(surf.faces)), np.flatnonzero(n_open))
+    assert set(n_open) == {0, 1}
+    assert at_end.sum() == 2 * 2 * 16  # the first and last ring of each fiber
+    assert np.allclose(np.sort(np.unique(np.round(surf.arc[at_end], 9))), [1 / 6, 5 / 6])
+
+
 def test_overlap_gap_matches_geometry():
     # centres 0.98 apart: 0.02 overlap on the line joining them, less off it
     nodes, surf = two_fibers(0.98, around=32)
@@ -75,6 +84,9 @@ def test_contact_forces_and_tangent_match_finite_differences():
     c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3)
     rng = np.random.default_rng(4)
     x = nodes + 2e-3 * rng.normal(size=nodes.shape)
+    x[len(x) // 2:, 1] += 0.07  # B's points a fifth of a face along: some in the blend zones
+    r = c.evaluate(x, False)
+    assert len(np.unique(r.point)) < len(r.point)  # points that pair with two faces
     E0, f0, K0 = _assembled(c, x, surf.faces)
     assert np.abs(f0).max() > 1.0
     d = rng.normal(size=x.shape)
@@ -110,3 +122,59 @@ def test_gap_is_continuous_as_a_point_crosses_the_edge_between_master_faces():
             worst = max(worst, float(np.abs(g[both] - prev[both]).max(initial=0.0)))
         prev = g
     assert worst < 5 * h, worst
+
+
+def _kinked_pair():
+    """Fiber B (body 1) overlapping fiber A by 0.01 mm, A's faces meeting at a clear kink (their
+    mid-edge nodes pushed out 0.01 mm)."""
+    nodes0, surf = two_fibers(0.99, around=8, layers=1)
+    mid = np.unique(surf.faces[surf.body == 0][:, 4:])
+    nodes0[mid, :2] *= (1 + 0.01 / np.linalg.norm(nodes0[mid, :2], axis=1))[:, None]
+    return nodes0, surf
+
+
+def _slide(c, nodes0, y):
+    nodes = nodes0.copy()
+    nodes[len(nodes0) // 2:, 1] += y
+    r = c.evaluate(nodes, False)
+    f = np.zeros(nodes.size)
+    for k in range(len(r.sf)):
+        dofs = (3 * np.concatenate([c.surface.faces[r.sf[k]], c.surface.faces[r.mf[k]]])[:, None]
+                + np.arange(3)).ravel()
+        np.add.at(f, dofs, r.fe[k])
+    return f, r
+
+
+def _one_face_per_point(monkeypatch):
+    import tcpa.fem.contact as contact
+    monkeypatch.setattr(contact, "BLEND", 1e-9)  # a point takes its nearest face alone
+
+
+def test_blended_faces_keep_the_force_smooth_across_a_kinked_edge(monkeypatch):
+    # B slides past A's kinked edges: with one face per point, the force on a point that crosses
+    # an edge turns by the kink at once (a jump; on closed coils Newton cycled on it); with the
+    # faces blended over the edge it changes smoothly. Measured by second differences along the
+    # slide (h² f'' where smooth, the jump itself where not).
+    nodes0, surf = _kinked_pair()
+    c = Contact(surf, 1e3, exclusion=1e9, search=0.2, smoothing=1e-3)
+    h = 1e-3
+    ys = np.arange(0.0, 0.2, h)  # the faces are 0.39 mm wide around: edges are crossed
+    f = np.array([_slide(c, nodes0, y)[0] for y in ys])
+    d2 = np.abs(f[2:] - 2 * f[1:-1] + f[:-2]).max(axis=1)
+    _one_face_per_point(monkeypatch)
+    f1 = np.array([_slide(c, nodes0, y)[0] for y in ys])
+    d2_one = np.abs(f1[2:] - 2 * f1[1:-1] + f1[:-2]).max(axis=1)
+    typical = np.median(d2)
+    assert d2_one.max() > 100 * typical, (d2_one.max(), typical)  # the test can fail
+    assert d2.max() < 10 * typical, (d2.max(), typical)
+
+
+def test_blending_keeps_the_total_contact_force_of_straight_fibers(monkeypatch):
+    # straight parallel fibers pressed together: the blend weights of a regular grid of faces sum
+    # to one, so blending changes the total force only by the faces' small kinks
+    nodes, surf = two_fibers(0.99, around=16, layers=4)
+    c = Contact(surf, 1e3, exclusion=1e9, search=0.1, smoothing=1e-4)
+    F = c.total_force(c.evaluate(nodes, False))
+    _one_face_per_point(monkeypatch)
+    F1 = c.total_force(c.evaluate(nodes, False))
+    assert F > 0 and F == pytest.approx(F1, rel=0.02)

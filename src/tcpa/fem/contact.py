@@ -18,8 +18,25 @@ Candidates come from a k-d tree of the faces' current centres (rebuilt at every 
 search follows the deformation): face pairs whose bounding spheres come within the search
 distance. Pairs on the same fiber closer than
 `exclusion` (mm of arc length) are never candidates, so a face does not contact its neighbours.
-Among its candidates a slave point takes the closest master point whose ξ* lies on the face;
-only where none does, one within INSIDE_TOL outside a face (the convex edges between faces).
+Quad8 surfaces (the swept mesh) are blended across face edges. Neighbouring faces meet at a
+small kink, so where a slave point's closest point crosses from one face to the next the gap is
+continuous but its gradient (the normal) is not, and at a dented (concave) edge not even the
+gap: with one face per point the force jumps there, and Newton cycled without end on closed
+coils (period two, at the two deepest points, where the fiber's end corner dents the next
+turn). So a slave point pairs with every candidate face whose projection lies within BLEND of
+it (in ξ) and whose gap is within the search distance of the nearest one, and each pair's
+energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at |ξ| <= 1 -
+BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights
+of a point's faces sum to one, and the energy w Σ_f ω_f Φ(g_f) is C² across edges and corners.
+Away from the edges (|ξ|, |η| <= 1 - BLEND) a single face carries the point as before. The
+force of a pair is ∂/∂x [w ω Φ(g)] = w (ω Φ'(g) ∇g + Φ(g) ∂ω/∂ξ* ∇ξ*), ∇ξ* from the
+projection's optimality condition; the tangent is the complex-step derivative of that force.
+The weights make a smoothed surface of the faceted one: where faces meet at an angle θ the
+blended gap differs from the nearest face's by about |g| θ, within BLEND of the edge.
+
+Tri6 surfaces (tet meshes) are not blended: a slave point takes the closest master point whose
+ξ* lies on a face; only where none does, one within INSIDE_TOL outside a face (the convex
+edges between faces).
 """
 
 from __future__ import annotations
@@ -36,6 +53,8 @@ QUAD8, TRI6 = 0, 1
 # a projection counts as on a face up to this far outside it (in ξ): at the convex edges between
 # faces no slave point falls through the gap between the faces' normal cones
 INSIDE_TOL = 0.05
+# quad8 faces blend over ±BLEND (in ξ) about their edges (see the module docstring)
+BLEND = 0.2
 _FACES = {  # per element kind: faces as (corners..., mid-edge nodes...), VTK node order
     "hexahedron20": [(0, 1, 2, 3, 8, 9, 10, 11), (4, 5, 6, 7, 12, 13, 14, 15),
                      (0, 1, 5, 4, 8, 17, 12, 16), (1, 2, 6, 5, 9, 18, 13, 17),
@@ -145,25 +164,11 @@ def _dot3(out, i, v0, v1, v2):
 
 
 @njit(cache=True)
-def _gap(xs_nodes, phi_s, xm_nodes, kind_m, xi0, eta0):
-    """Closest point of the slave point Σ φ_s x_s on the master face, and the gap there.
-
-    Returns (g, ξ, η, n (3,)), in the scalar type of the coordinates (complex for the complex-step
-    derivative: the Newton iterations then also converge the derivative)."""
-    z = 0.0 * xs_nodes[0, 0]
-    n = xm_nodes.shape[0]
-    N, dN, ddN = np.zeros(n) + z, np.zeros((n, 2)) + z, np.zeros((n, 3)) + z
-    out = np.zeros((6, 3)) + z
-    g, xi, eta, n0, n1, n2 = _gap_ws(xs_nodes, phi_s, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out)
-    nv = np.zeros(3) + z
-    nv[0], nv[1], nv[2] = n0, n1, n2
-    return g, xi, eta, nv
-
-
-@njit(cache=True)
 def _gap_ws(xs_nodes, phi_s, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out):
-    """_gap with work arrays N, dN, ddN, out (see _face_map_into) of the coordinates' scalar
-    type; returns (g, ξ, η, n0, n1, n2)."""
+    """Closest point of the slave point Σ φ_s x_s on the master face, and the gap there, with
+    work arrays N, dN, ddN, out (see _face_map_into) of the coordinates' scalar type (complex for
+    the complex-step derivative: the Newton iterations then also converge the derivative); on
+    return they hold the face map at ξ*. Returns (g, ξ*, η*, n0, n1, n2), n the unit normal."""
     z = 0.0 * xs_nodes[0, 0]
     s0, s1, s2 = z, z, z
     for a in range(xs_nodes.shape[0]):
@@ -230,20 +235,97 @@ def project_candidates(x, sfaces, phi, pt_face, pt_q, mfaces, kind_m, cand_pt, c
 
 @njit(cache=True)
 def penalty_law(g, eps, delta):
-    """(p, dp/dg, Φ): one pass's pressure (MPa), its slope and the energy density (N/mm) at gap g."""
-    if g <= -delta:
-        return -eps * g, -eps, eps * (2.0 / 3.0 * delta * delta + 0.5 * (g * g - delta * delta))
-    if g >= delta:
-        return 0.0, 0.0, 0.0
+    """(p, dp/dg, Φ): one pass's pressure (MPa), its slope and the energy density (N/mm) at gap g
+    (mm; float or complex: the branch follows the real part)."""
+    gr = g.real
+    if gr <= -delta:
+        return -eps * g, -eps + 0.0 * g, eps * (2.0 / 3.0 * delta * delta + 0.5 * (g * g - delta * delta))
+    if gr >= delta:
+        return 0.0 * g, 0.0 * g, 0.0 * g
     t = delta - g
     return eps * t * t / (4.0 * delta), -eps * t / (2.0 * delta), eps * t * t * t / (12.0 * delta)
 
 
+@njit(cache=True)
+def blend_weight(t, beta, lo_open, hi_open):
+    """(S, dS/dt): the quintic smoothstep in a face coordinate t (float or complex), 1 for
+    |t| <= 1 - β, 0 for |t| >= 1 + β, with S(1 - u) + S(1 + u) = 1 about the edge; towards an
+    open side (lo_open: t = -1, hi_open: t = 1; no neighbouring face) 1 up to the edge and 0 from
+    1 + β on."""
+    sg = 1.0 if t.real >= 0.0 else -1.0
+    open_ = hi_open if sg > 0.0 else lo_open
+    a = abs(t.real)
+    start, width = (1.0, beta) if open_ else (1.0 - beta, 2.0 * beta)
+    if a <= start:
+        return 1.0 + 0.0 * t, 0.0 * t
+    if a >= 1.0 + beta:
+        return 0.0 * t, 0.0 * t
+    u = (start + width - sg * t) / width
+    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), \
+        -sg / width * 30.0 * u * u * (1.0 - u) * (1.0 - u)
+
+
+@njit(cache=True)
+def blend_weights(xi, eta, beta, open_side):
+    """ω = S(ξ) S(η) (blend_weight) for arrays of face coordinates; open_side (n, 4) per entry."""
+    om = np.empty(len(xi))
+    for c in range(len(xi)):
+        o = open_side[c]
+        om[c] = blend_weight(xi[c], beta, o[0], o[1])[0] * blend_weight(eta[c], beta, o[2], o[3])[0]
+    return om
+
+
+@njit(cache=True)
+def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, beta, open_side, N,
+                   dN, ddN, out, grad):
+    """One pair's energy E = w ω(ξ*) Φ(g) (N·mm) and its gradient into grad (3(ns+nm),), in the
+    coordinates' scalar type. Returns (E, g, ξ*, η*, ω, ω p)."""
+    g, xi, eta, n0, n1, n2 = _gap_ws(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out)
+    pr, _, Phi = penalty_law(g, eps, delta)
+    ns, nm = xs_nodes.shape[0], xm_nodes.shape[0]
+    if beta > 0.0:
+        Sx, dSx = blend_weight(xi, beta, open_side[0], open_side[1])
+        Sy, dSy = blend_weight(eta, beta, open_side[2], open_side[3])
+    else:
+        Sx, dSx, Sy, dSy = 1.0 + 0.0 * g, 0.0 * g, 1.0 + 0.0 * g, 0.0 * g
+    om = Sx * Sy
+    c = -w * om * pr  # w ω Φ'(g)
+    for a in range(ns):
+        grad[3 * a], grad[3 * a + 1], grad[3 * a + 2] = c * phi[a] * n0, c * phi[a] * n1, c * phi[a] * n2
+    for b in range(nm):
+        k = 3 * (ns + b)
+        grad[k], grad[k + 1], grad[k + 2] = -c * N[b] * n0, -c * N[b] * n1, -c * N[b] * n2
+    ex, ey = w * Phi * dSx * Sy, w * Phi * Sx * dSy  # w Φ ∂ω/∂ξ, w Φ ∂ω/∂η
+    if ex.real != 0.0 or ey.real != 0.0:
+        # ∇ξ* from F_i = (x_s - x_m(ξ*)) · x_m,i = 0: H dξ* = (∂F/∂x) dx
+        d0, d1, d2 = -out[0, 0], -out[0, 1], -out[0, 2]
+        for a in range(ns):
+            d0 += phi[a] * xs_nodes[a, 0]
+            d1 += phi[a] * xs_nodes[a, 1]
+            d2 += phi[a] * xs_nodes[a, 2]
+        h11 = _dot3(out, 1, out[1, 0], out[1, 1], out[1, 2]) - _dot3(out, 3, d0, d1, d2)
+        h12 = _dot3(out, 1, out[2, 0], out[2, 1], out[2, 2]) - _dot3(out, 4, d0, d1, d2)
+        h22 = _dot3(out, 2, out[2, 0], out[2, 1], out[2, 2]) - _dot3(out, 5, d0, d1, d2)
+        det = h11 * h22 - h12 * h12
+        # the gradient of ex ξ* + ey η* is (ex, ey) H⁻¹ ∂F/∂x = (c1, c2) · ∂F/∂x
+        c1 = (ex * h22 - ey * h12) / det
+        c2 = (ey * h11 - ex * h12) / det
+        for k in range(3):
+            tk = c1 * out[1, k] + c2 * out[2, k]
+            dk = d0 if k == 0 else (d1 if k == 1 else d2)
+            for a in range(ns):
+                grad[3 * a + k] += phi[a] * tk
+            for b in range(nm):
+                grad[3 * (ns + b) + k] += -N[b] * tk + dk * (c1 * dN[b, 0] + c2 * dN[b, 1])
+    return w * om * Phi, g, xi, eta, om, om * pr
+
+
 @njit(parallel=True, cache=True)
 def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, pair_xi, eps,
-                delta, want_tangent, fe, Ke):
+                delta, beta, open_side, want_tangent, fe, Ke, wp):
     """Penalty forces fe (na, 3(ns+nm)) and tangents Ke on the active pairs' nodes (slave face's
-    first, then the master face's). Returns the penalty energy (N·mm)."""
+    first, then the master face's) and each pair's weighted pressure ω p into wp (MPa). Returns
+    the penalty energy (N·mm)."""
     na = len(pair_sf)
     ns, nm = sfaces.shape[1], mfaces.shape[1]
     nd = 3 * (ns + nm)
@@ -253,20 +335,14 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         xs_nodes = x[sfaces[pair_sf[p]]]
         xm_nodes = x[mfaces[pair_mf[p]]]
         phi = pair_phi[p]
-        g, xi, eta, n = _gap(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0], pair_xi[p, 1])
-        Nm, _, _ = _shape(kind_m, xi, eta, 0.0)
+        N, dN, ddN, out = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3)), np.zeros((6, 3))
         grad = np.empty(nd)
-        for a in range(ns):
-            for k in range(3):
-                grad[3 * a + k] = phi[a] * n[k]
-        for b in range(nm):
-            for k in range(3):
-                grad[3 * (ns + b) + k] = -Nm[b] * n[k]
-        w = pair_w[p]
-        pr, dpr, phi_e = penalty_law(g, eps, delta)
-        energy[p] = w * phi_e
-        for i in range(nd):
-            fe[p, i] = -w * pr * grad[i]
+        e, _, xi, eta, _, wpr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
+                                               pair_xi[p, 1], pair_w[p], eps, delta, beta,
+                                               open_side[pair_mf[p]], N, dN, ddN, out, grad)
+        energy[p] = e
+        wp[p] = wpr
+        fe[p, :] = grad
         if not want_tangent:
             continue
         xsc = xs_nodes.astype(np.complex128)
@@ -274,25 +350,17 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         Nc, dNc, ddNc = np.zeros(nm, np.complex128), np.zeros((nm, 2), np.complex128), \
             np.zeros((nm, 3), np.complex128)
         outc = np.zeros((6, 3), np.complex128)
-        nc = np.zeros(3, np.complex128)
+        gradc = np.zeros(nd, np.complex128)
         for j in range(nd):
             node, k = j // 3, j % 3
             if node < ns:
                 xsc[node, k] += 1j * h
             else:
                 xmc[node - ns, k] += 1j * h
-            # Nc: the master's shape functions at the perturbed closest point (the projection's
-            # last evaluation)
-            gc, xic, etac, nc[0], nc[1], nc[2] = _gap_ws(xsc, phi, xmc, kind_m, xi + 0j, eta + 0j,
-                                                         Nc, dNc, ddNc, outc)
-            for a in range(ns):
-                for kk in range(3):
-                    Ke[p, 3 * a + kk, j] = -w * (dpr * grad[3 * a + kk] * grad[j]
-                                                 + pr * (phi[a] * nc[kk]).imag / h)
-            for b in range(nm):
-                for kk in range(3):
-                    Ke[p, 3 * (ns + b) + kk, j] = -w * (dpr * grad[3 * (ns + b) + kk] * grad[j]
-                                                        + pr * (-Nc[b] * nc[kk]).imag / h)
+            _pair_gradient(xsc, phi, xmc, kind_m, xi + 0j, eta + 0j, pair_w[p], eps, delta, beta,
+                           open_side[pair_mf[p]], Nc, dNc, ddNc, outc, gradc)
+            for i in range(nd):
+                Ke[p, i, j] = gradc[i].imag / h
             if node < ns:
                 xsc[node, k] -= 1j * h
             else:
@@ -316,6 +384,9 @@ class ContactSurface:
     zeta: np.ndarray  #: (nq, 2) slave points on the reference face
     phi: np.ndarray  #: (nq, nfn) shape functions there
     weight: np.ndarray  #: (nf, nq) mm², reference area of each slave point
+    #: (nf, 4) bool: the face's sides ξ = -1, ξ = 1, η = -1, η = 1 (quad8) that no other face
+    #: shares (at the end caps): blending keeps the full weight up to them (all False for tri6)
+    open_side: np.ndarray
 
 
 def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndarray,
@@ -378,14 +449,23 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
         t1 = np.einsum("a,fak->fk", dq[:, 0], X)
         t2 = np.einsum("a,fak->fk", dq[:, 1], X)
         weight[:, q] = W[q] * np.linalg.norm(np.cross(t1, t2), axis=1)
-    return ContactSurface(F, kind, node_arc[F].mean(axis=1), body_of[F[:, 0]], Z, phi, weight)
+    open_side = np.zeros((len(F), 4), dtype=bool)
+    if kind == QUAD8:
+        sides = [F[:, [0, 3]], F[:, [1, 2]], F[:, [0, 1]], F[:, [3, 2]]]
+        keys = [tuple(k) for side in sides for k in np.sort(side, axis=1)]
+        count: dict[tuple, int] = {}
+        for k in keys:
+            count[k] = count.get(k, 0) + 1
+        open_side = np.array([count[k] == 1 for k in keys]).reshape(4, len(F)).T
+    return ContactSurface(F, kind, node_arc[F].mean(axis=1), body_of[F[:, 0]], Z, phi, weight,
+                          open_side)
 
 
 @dataclass
 class ContactResult:
     """The active pairs of one state, with their element-like arrays."""
 
-    sf: np.ndarray  #: (na,) slave face of each active point
+    sf: np.ndarray  #: (na,) slave face of each active pair
     mf: np.ndarray  #: (na,) master face
     fe: np.ndarray  #: (na, 3(ns+nm)) N
     Ke: np.ndarray | None
@@ -393,6 +473,9 @@ class ContactResult:
     gap: np.ndarray  #: (n_points,) mm, each slave point's gap (+inf where no master face is near)
     near_pairs: np.ndarray  #: (k, 2) (slave face, master face) with a gap below the search
     #: distance (only evaluated with the tangent: they are for the sparse pattern)
+    pass_p: np.ndarray  #: (n_points,) MPa, one pass's pressure at each slave point, Σ_f ω_f p(g_f)
+    point: np.ndarray  #: (na,) the slave point of each active pair (a point may pair with several
+    #: faces where they blend)
 
 
 class Contact:
@@ -450,49 +533,76 @@ class Contact:
                  & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + self.search))
         cand_pt, cand_face = cand_pt[close], cand_face[close]
         gap = np.full(len(pts), np.inf)
+        pass_p = np.zeros(len(pts))
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]
         if len(cand_pt) == 0:
             return ContactResult(empty, empty, np.zeros((0, nd)), np.zeros((0, nd, nd)) if want_tangent
-                                 else None, 0.0, gap, np.zeros((0, 2), dtype=np.int64))
+                                 else None, 0.0, gap, np.zeros((0, 2), dtype=np.int64), pass_p, empty)
         g, xi, eta, inside = project_candidates(x, F, s.phi, self.pt_face, self.pt_q, F, s.kind,
                                                 cand_pt, cand_face)
         dist = np.abs(g)
-        dist[~inside] = np.inf
-        # per slave point, the closest master point that lies on its face; a projection just
-        # outside a face (within INSIDE_TOL) counts only where no face holds one: choosing it
-        # over a neighbour's point on the face would make the gap jump as it crosses the
-        # tolerance (the neighbouring faces meet at a small kink), and Newton would cycle
-        outside = ~(np.maximum(np.abs(xi), np.abs(eta)) <= 1.0 if s.kind == QUAD8
-                    else (xi >= 0.0) & (eta >= 0.0) & (xi + eta <= 1.0))
-        order = np.lexsort((dist, outside, cand_pt))
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = cand_pt[order][1:] != cand_pt[order][:-1]
-        best = order[first]
-        best = best[np.isfinite(dist[best])]
-        gap[cand_pt[best]] = g[best]
-        near = best[g[best] < self.search] if want_tangent else best[:0]  # for the sparse pattern
+        if s.kind == QUAD8:
+            # every face whose blending weight is nonzero there, less those (the far side of a
+            # fiber) more than the search distance beyond the nearest of them
+            dist[np.maximum(np.abs(xi), np.abs(eta)) >= 1.0 + BLEND] = np.inf
+            near = np.full(len(pts), np.inf)
+            np.minimum.at(near, cand_pt, dist)
+            use = np.flatnonzero(dist <= near[cand_pt] + self.search)
+            order = np.lexsort((dist, cand_pt))
+            first = np.ones(len(order), dtype=bool)
+            first[1:] = cand_pt[order][1:] != cand_pt[order][:-1]
+            best = order[first]
+            best = best[np.isfinite(dist[best])]
+            beta = BLEND
+        else:
+            # the closest master point that lies on its face; a projection just outside a face
+            # (within INSIDE_TOL) counts only where no face holds one: choosing it over a
+            # neighbour's point on the face would make the gap jump as it crosses the tolerance
+            dist[~inside] = np.inf
+            outside = ~((xi >= 0.0) & (eta >= 0.0) & (xi + eta <= 1.0))
+            order = np.lexsort((dist, outside, cand_pt))
+            first = np.ones(len(order), dtype=bool)
+            first[1:] = cand_pt[order][1:] != cand_pt[order][:-1]
+            best = order[first]
+            best = use = best[np.isfinite(dist[best])]
+            beta = 0.0
+        if beta > 0.0:  # a point's gap: the weighted mean over its faces (continuous as they blend)
+            om = blend_weights(xi[use], eta[use], beta, s.open_side[cand_face[use]])
+            sw, swg = np.zeros(len(pts)), np.zeros(len(pts))
+            np.add.at(sw, cand_pt[use], om)
+            np.add.at(swg, cand_pt[use], om * g[use])
+            gap[cand_pt[best]] = g[best]
+            has = sw > 0
+            gap[has] = swg[has] / sw[has]
+        else:
+            gap[cand_pt[best]] = g[best]
+        near = use[g[use] < self.search] if want_tangent else use[:0]  # for the sparse pattern
         near_pairs = np.unique(np.stack([self.pt_face[cand_pt[near]], cand_face[near]], axis=1), axis=0) \
             if len(near) else np.zeros((0, 2), dtype=np.int64)
-        act = best[g[best] < self.smoothing]
+        act = use[g[use] < self.smoothing]
         p = cand_pt[act]
         a_sf, a_mf = self.pt_face[p], cand_face[act]
         fe = np.zeros((len(act), nd))
         Ke = np.zeros((len(act), nd, nd)) if want_tangent else np.zeros((1, 1, 1))
+        wp = np.zeros(len(act))
         energy = 0.0
         if len(act):
             energy = pair_forces(x, F, F, s.kind, a_sf, a_mf, s.phi[self.pt_q[p]],
                                  s.weight[a_sf, self.pt_q[p]], np.stack([xi[act], eta[act]], axis=1),
-                                 self.penalty, self.smoothing, want_tangent, fe, Ke)
-        return ContactResult(a_sf, a_mf, fe, Ke if want_tangent else None, energy, gap, near_pairs)
+                                 self.penalty, self.smoothing, beta, s.open_side, want_tangent, fe,
+                                 Ke, wp)
+            np.add.at(pass_p, p, wp)
+        return ContactResult(a_sf, a_mf, fe, Ke if want_tangent else None, energy, gap, near_pairs,
+                             pass_p, p)
 
-    def nodal_fields(self, gap: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    def nodal_fields(self, result: ContactResult, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
         """Point data for the fields file: at each surface node the smallest gap (mm) and the
         largest contact pressure (MPa) of the slave points of its faces; NaN off the surface
         and, for the gap, where no master face is within the search distance."""
         nf, nq = self.surface.weight.shape
-        g = np.where(np.isfinite(gap), gap, np.nan).reshape(nf, nq)
-        p = self.pressure(gap).reshape(nf, nq)
+        g = np.where(np.isfinite(result.gap), result.gap, np.nan).reshape(nf, nq)
+        p = self.pressure(result).reshape(nf, nq)
         g_face = np.where(np.isnan(g).all(axis=1), np.inf, np.nanmin(np.where(np.isnan(g), np.inf, g), axis=1))
         p_face = p.max(axis=1)
         F = self.surface.faces
@@ -504,17 +614,10 @@ class Contact:
         p_n[~np.isfinite(p_n)] = np.nan
         return gap_n, p_n
 
-    def pass_pressure(self, gap: np.ndarray) -> np.ndarray:
-        """MPa, one pass's pressure p(g) at each slave point (0 where no master face is near)."""
-        g = np.where(np.isfinite(gap), gap, np.inf)
-        d, e = self.smoothing, self.penalty
-        t = np.clip(d - g, 0.0, None)
-        return np.where(g <= -d, -e * g, e * t * t / (4.0 * d))
+    def pressure(self, result: ContactResult) -> np.ndarray:
+        """MPa, contact pressure at each slave point: both passes, 2 Σ_f ω_f p(g_f)."""
+        return 2.0 * result.pass_p
 
-    def pressure(self, gap: np.ndarray) -> np.ndarray:
-        """MPa, contact pressure at each slave point: both passes, 2 p(g)."""
-        return 2.0 * self.pass_pressure(gap)
-
-    def total_force(self, gap: np.ndarray) -> float:
-        """N, total contact force: Σ p(g) dA over the slave points of both surfaces."""
-        return float((self.pass_pressure(gap) * self.surface.weight.ravel()).sum())
+    def total_force(self, result: ContactResult) -> float:
+        """N, total contact force: Σ ω p(g) dA over the pairs of both surfaces."""
+        return float((result.pass_p * self.surface.weight.ravel()).sum())

@@ -470,7 +470,8 @@ class ContactResult:
     fe: np.ndarray  #: (na, 3(ns+nm)) N
     Ke: np.ndarray | None
     energy: float  #: N·mm
-    gap: np.ndarray  #: (n_points,) mm, each slave point's gap (+inf where no master face is near)
+    gap: np.ndarray  #: (n_points,) mm, each slave point's gap (+inf where no master face is near;
+    #: quad8: the blend-weighted mean of its faces' gaps)
     near_pairs: np.ndarray  #: (k, 2) (slave face, master face) with a gap below the search
     #: distance (only evaluated with the tangent: they are for the sparse pattern)
     pass_p: np.ndarray  #: (n_points,) MPa, one pass's pressure at each slave point, Σ_f ω_f p(g_f)
@@ -548,13 +549,18 @@ class Contact:
             dist[np.maximum(np.abs(xi), np.abs(eta)) >= 1.0 + BLEND] = np.inf
             near = np.full(len(pts), np.inf)
             np.minimum.at(near, cand_pt, dist)
-            use = np.flatnonzero(dist <= near[cand_pt] + self.search)
-            order = np.lexsort((dist, cand_pt))
-            first = np.ones(len(order), dtype=bool)
-            first[1:] = cand_pt[order][1:] != cand_pt[order][:-1]
-            best = order[first]
-            best = best[np.isfinite(dist[best])]
+            use = np.flatnonzero(np.isfinite(dist) & (dist <= near[cand_pt] + self.search))
             beta = BLEND
+            # a point's gap: the weighted mean over its faces (continuous as they blend); none
+            # where their weights sum to less than 1/2 (on a regular grid of faces they sum to 1:
+            # the point lies beyond the end of the master fiber, its gap to the faces' extension
+            # is not a penetration, and its force fades out)
+            om = blend_weights(xi[use], eta[use], beta, s.open_side[cand_face[use]])
+            sw, swg = np.zeros(len(pts)), np.zeros(len(pts))
+            np.add.at(sw, cand_pt[use], om)
+            np.add.at(swg, cand_pt[use], om * g[use])
+            has = sw >= 0.5
+            gap[has] = swg[has] / sw[has]
         else:
             # the closest master point that lies on its face; a projection just outside a face
             # (within INSIDE_TOL) counts only where no face holds one: choosing it over a
@@ -567,15 +573,6 @@ class Contact:
             best = order[first]
             best = use = best[np.isfinite(dist[best])]
             beta = 0.0
-        if beta > 0.0:  # a point's gap: the weighted mean over its faces (continuous as they blend)
-            om = blend_weights(xi[use], eta[use], beta, s.open_side[cand_face[use]])
-            sw, swg = np.zeros(len(pts)), np.zeros(len(pts))
-            np.add.at(sw, cand_pt[use], om)
-            np.add.at(swg, cand_pt[use], om * g[use])
-            gap[cand_pt[best]] = g[best]
-            has = sw > 0
-            gap[has] = swg[has] / sw[has]
-        else:
             gap[cand_pt[best]] = g[best]
         near = use[g[use] < self.search] if want_tangent else use[:0]  # for the sparse pattern
         near_pairs = np.unique(np.stack([self.pt_face[cand_pt[near]], cand_face[near]], axis=1), axis=0) \

@@ -9,10 +9,10 @@ N/mm³; δ: smoothing, mm): the plain penalty law with its kink at g = 0 rounded
 the residual is C¹ and Newton does not chatter on points that touch with next to no force. The
 energy is Φ(g) dA with Φ' = -p (dA: the slave point's reference area, mm²); the force on the two
 faces' nodes is -p dA ∇g with ∇g = (φ_s(ζ) n, -φ_m(ξ*) n) (exact at the closest point, where
-∂g/∂ξ = 0), the tangent dA (-p' ∇g ∇gᵀ - p ∇²g), with ∇²g = ∂(∇g)/∂x by complex-step
-differentiation through the projection (exact to round-off). With both surfaces slave and
-master each contact is counted from both sides: the contact pressure is twice one pass's p,
-and the total contact force the sum of p dA over all slave points.
+∂g/∂ξ = 0), times the blending weight below; the tangent is the complex-step derivative of the
+force through the projection (exact to round-off), symmetrised. With both surfaces slave and
+master each contact is counted from both sides: the contact pressure is twice one pass's
+(weighted) p, and the total contact force the sum of ω p dA over all pairs.
 
 Candidates come from a k-d tree of the faces' current centres (rebuilt at every evaluation: the
 search follows the deformation): face pairs whose bounding spheres come within the search

@@ -68,14 +68,16 @@ def test_penalty_law_is_c1_and_its_energy_integrates():
     assert penalty_law(2 * d, eps, d)[0] == 0.0
 
 
-def _assembled(c, x, F):
-    r = c.evaluate(x, True)
+def _assembled(c, x, F, want_tangent=True):
+    """(energy, global force, global tangent or None) of the contact at nodal positions x."""
+    r = c.evaluate(x, want_tangent)
     f = np.zeros(x.size)
-    K = np.zeros((x.size, x.size))
+    K = np.zeros((x.size, x.size)) if want_tangent else None
     for k in range(len(r.sf)):
         dofs = (3 * np.concatenate([F[r.sf[k]], F[r.mf[k]]])[:, None] + np.arange(3)).ravel()
         np.add.at(f, dofs, r.fe[k])
-        K[np.ix_(dofs, dofs)] += r.Ke[k]
+        if want_tangent:
+            K[np.ix_(dofs, dofs)] += r.Ke[k]
     return r.energy, f, K
 
 
@@ -99,6 +101,15 @@ def test_contact_forces_and_tangent_match_finite_differences():
     assert np.allclose(K0, K0.T, atol=1e-8 * np.abs(K0).max())
 
 
+def _kinked_pair():
+    """Fiber B (body 1) overlapping fiber A by 0.01 mm, A's faces meeting at a clear kink (their
+    mid-edge nodes pushed out 0.01 mm)."""
+    nodes0, surf = two_fibers(0.99, around=8, layers=1)
+    mid = np.unique(surf.faces[surf.body == 0][:, 4:])
+    nodes0[mid, :2] *= (1 + 0.01 / np.linalg.norm(nodes0[mid, :2], axis=1))[:, None]
+    return nodes0, surf
+
+
 def test_gap_is_continuous_as_a_point_crosses_the_edge_between_master_faces():
     # Fiber B slides past fiber A tangentially (along y) in small steps, overlapping by 0.01 mm:
     # every slave point's gap must change by about the slide times a slope, never jump. A's faces
@@ -106,10 +117,8 @@ def test_gap_is_continuous_as_a_point_crosses_the_edge_between_master_faces():
     # just outside one face (accepted within INSIDE_TOL for the convex edges) must not win over
     # the neighbour's point on its face: that made the gap jump (14× the slide here, ~1e-4 mm on
     # a closed coil) and Newton cycle.
-    nodes0, surf = two_fibers(0.99, around=8, layers=1)
+    nodes0, surf = _kinked_pair()
     n1 = len(nodes0) // 2
-    mid = np.unique(surf.faces[surf.body == 0][:, 4:])
-    nodes0[mid, :2] *= (1 + 0.01 / np.linalg.norm(nodes0[mid, :2], axis=1))[:, None]
     c = Contact(surf, 1e3, exclusion=1e9, search=0.2)
     h = 1e-4
     prev, worst = None, 0.0
@@ -124,25 +133,11 @@ def test_gap_is_continuous_as_a_point_crosses_the_edge_between_master_faces():
     assert worst < 5 * h, worst
 
 
-def _kinked_pair():
-    """Fiber B (body 1) overlapping fiber A by 0.01 mm, A's faces meeting at a clear kink (their
-    mid-edge nodes pushed out 0.01 mm)."""
-    nodes0, surf = two_fibers(0.99, around=8, layers=1)
-    mid = np.unique(surf.faces[surf.body == 0][:, 4:])
-    nodes0[mid, :2] *= (1 + 0.01 / np.linalg.norm(nodes0[mid, :2], axis=1))[:, None]
-    return nodes0, surf
-
-
 def _slide(c, nodes0, y):
+    """The global contact force with fiber B slid by y (mm) along y, past fiber A."""
     nodes = nodes0.copy()
     nodes[len(nodes0) // 2:, 1] += y
-    r = c.evaluate(nodes, False)
-    f = np.zeros(nodes.size)
-    for k in range(len(r.sf)):
-        dofs = (3 * np.concatenate([c.surface.faces[r.sf[k]], c.surface.faces[r.mf[k]]])[:, None]
-                + np.arange(3)).ravel()
-        np.add.at(f, dofs, r.fe[k])
-    return f, r
+    return _assembled(c, nodes, c.surface.faces, want_tangent=False)[1]
 
 
 def _one_face_per_point(monkeypatch):
@@ -159,10 +154,10 @@ def test_blended_faces_keep_the_force_smooth_across_a_kinked_edge(monkeypatch):
     c = Contact(surf, 1e3, exclusion=1e9, search=0.2, smoothing=1e-3)
     h = 1e-3
     ys = np.arange(0.0, 0.2, h)  # the faces are 0.39 mm wide around: edges are crossed
-    f = np.array([_slide(c, nodes0, y)[0] for y in ys])
+    f = np.array([_slide(c, nodes0, y) for y in ys])
     d2 = np.abs(f[2:] - 2 * f[1:-1] + f[:-2]).max(axis=1)
     _one_face_per_point(monkeypatch)
-    f1 = np.array([_slide(c, nodes0, y)[0] for y in ys])
+    f1 = np.array([_slide(c, nodes0, y) for y in ys])
     d2_one = np.abs(f1[2:] - 2 * f1[1:-1] + f1[:-2]).max(axis=1)
     typical = np.median(d2)
     assert d2_one.max() > 100 * typical, (d2_one.max(), typical)  # the test can fail

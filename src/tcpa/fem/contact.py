@@ -279,7 +279,7 @@ def blend_weights(xi, eta, beta, open_side):
 def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, beta, open_side, N,
                    dN, ddN, out, grad):
     """One pair's energy E = w ω(ξ*) Φ(g) (N·mm) and its gradient into grad (3(ns+nm),), in the
-    coordinates' scalar type. Returns (E, g, ξ*, η*, ω, ω p)."""
+    coordinates' scalar type. Returns (E, ξ*, η*, ω p)."""
     g, xi, eta, n0, n1, n2 = _gap_ws(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out)
     pr, _, Phi = penalty_law(g, eps, delta)
     ns, nm = xs_nodes.shape[0], xm_nodes.shape[0]
@@ -317,7 +317,7 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
                 grad[3 * a + k] += phi[a] * tk
             for b in range(nm):
                 grad[3 * (ns + b) + k] += -N[b] * tk + dk * (c1 * dN[b, 0] + c2 * dN[b, 1])
-    return w * om * Phi, g, xi, eta, om, om * pr
+    return w * om * Phi, xi, eta, om * pr
 
 
 @njit(parallel=True, cache=True)
@@ -337,9 +337,9 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         phi = pair_phi[p]
         N, dN, ddN, out = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3)), np.zeros((6, 3))
         grad = np.empty(nd)
-        e, _, xi, eta, _, wpr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
-                                               pair_xi[p, 1], pair_w[p], eps, delta, beta,
-                                               open_side[pair_mf[p]], N, dN, ddN, out, grad)
+        e, xi, eta, wpr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
+                                         pair_xi[p, 1], pair_w[p], eps, delta, beta,
+                                         open_side[pair_mf[p]], N, dN, ddN, out, grad)
         energy[p] = e
         wp[p] = wpr
         fe[p, :] = grad

@@ -5,7 +5,11 @@ Richardson-extrapolated stroke.
 The heating step uses large increments here (the model is elastic and path independent, so the
 end state does not depend on them; the default config's 5 °C increments are for the curve).
 
-    python bench/mesh_convergence.py [--quick]
+    python bench/mesh_convergence.py [--meshes JSON] [--hex27] [--reference STROKE]
+
+--hex27 runs the 27-node hexahedra (full integration, the only stable rule for them) at the
+family's sizes instead; --reference gives the extrapolated stroke to measure them against (the
+hex20 family's, docs/verification.md) when the run has no family of its own.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ FAMILY = [(8, 1, 16, "reduced"), (12, 1, 24, "reduced"), (16, 1, 32, "reduced"),
           (20, 1, 40, "reduced")]  # k = 2, 3, 4, 5
 CHECKS = [(8, 2, 16, "reduced"), (8, 1, 8, "reduced"), (8, 1, 16, "full")]
 MESHES = FAMILY + CHECKS
+HEX27 = [(8, 1, 8, "full", "hex27"), (8, 1, 16, "full", "hex27"), (12, 1, 24, "full", "hex27"),
+         (8, 2, 16, "full", "hex27")]
 
 
 def observed_order(h: list[float], s: list[float]) -> tuple[float, float]:
@@ -46,15 +52,22 @@ def observed_order(h: list[float], s: list[float]) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--meshes", default=None, help="JSON list of [around, per_annulus, per_turn, integration]")
+    ap.add_argument("--meshes", default=None,
+                    help="JSON list of [around, per_annulus, per_turn, integration(, element)]")
+    ap.add_argument("--hex27", action="store_true", help="the 27-node meshes (HEX27) instead")
+    ap.add_argument("--reference", type=float, default=None,
+                    help="extrapolated stroke (%%) to report errors against")
     ap.add_argument("--T-step", type=float, default=20.0)
     args = ap.parse_args()
-    meshes = json.loads(args.meshes) if args.meshes else MESHES
+    meshes = json.loads(args.meshes) if args.meshes else (HEX27 if args.hex27 else MESHES)
+    meshes = [tuple(m) + ("hex20",) * (5 - len(m)) for m in meshes]
     print(f"cores: {os.cpu_count()}")
-    print(f"{'around':>6} {'per_ann':>7} {'per_turn':>8} {'integr':>8} {'DOF':>8} {'stroke%':>10} {'wall s':>8}")
+    print(f"{'around':>6} {'per_ann':>7} {'per_turn':>8} {'integr':>8} {'element':>7} {'DOF':>8} "
+          f"{'stroke%':>10} {'wall s':>8}")
     results = []
-    for around, per_ann, per_turn, integ in meshes:
-        cfg = Config(mesh=Mesh(around=around, per_annulus=per_ann, per_turn=per_turn, integration=integ),
+    for around, per_ann, per_turn, integ, element in meshes:
+        cfg = Config(mesh=Mesh(around=around, per_annulus=per_ann, per_turn=per_turn, integration=integ,
+                               element=element),
                      loading=dataclasses.replace(Loading(), temperature_step=args.T_step, load_increments=2))
         cfg = dataclasses.replace(cfg, output=dataclasses.replace(cfg.output, xdmf=False, plot=False))
         with tempfile.TemporaryDirectory() as d:
@@ -62,20 +75,21 @@ def main() -> None:
             res = run(cfg, d, progress=False)
             wall = time.perf_counter() - t
         s = res.summary
-        print(f"{around:6d} {per_ann:7d} {per_turn:8d} {integ:>8} {s['mesh']['dof']:8d} "
+        print(f"{around:6d} {per_ann:7d} {per_turn:8d} {integ:>8} {element:>7} {s['mesh']['dof']:8d} "
               f"{s['final']['stroke_percent']:10.4f} {wall:8.1f}", flush=True)
-        results.append((around, per_turn, integ, s["final"]["stroke_percent"], s["mesh"]["dof"], wall))
-    fam = [r for r in results if (r[0], r[1], r[2]) in {(m[0], m[2], m[3]) for m in FAMILY}]
-    s_inf = math.nan
+        results.append((around, per_turn, integ, s["final"]["stroke_percent"], s["mesh"]["dof"], wall,
+                        element, per_ann))
+    fam = [r for r in results if (r[0], r[1], r[2], r[6], r[7]) in {m + ("hex20",) for m in FAMILY}]
+    s_inf = math.nan if args.reference is None else args.reference
     for k in range(len(fam) - 2):  # the order from every three consecutive sizes
         tri = fam[k:k + 3]
         p, s_inf = observed_order([4.0 / m[0] for m in tri], [m[3] for m in tri])
         print(f"sizes k = {tri[0][0] // 4}..{tri[2][0] // 4}: observed order p = {p:.2f}; "
               f"extrapolated stroke {s_inf:.4f} %")
-    if len(fam) >= 3:
+    if len(fam) >= 3 or args.reference is not None:
         for m in results:
-            print(f"  around {m[0]:3d} per_turn {m[1]:3d} {m[2]:>8}: {100 * (m[3] / s_inf - 1):+.3f} % "
-                  "from the extrapolated value")
+            print(f"  {m[6]} around {m[0]:3d} per_annulus {m[7]} per_turn {m[1]:3d} {m[2]:>8}: "
+                  f"{100 * (m[3] / s_inf - 1):+.3f} % from the extrapolated value")
 
     if len(fam) >= 2:  # wall time ∝ DOF^b over the family
         import numpy as np

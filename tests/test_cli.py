@@ -85,3 +85,31 @@ def test_temperature_outside_cte_data_is_a_warning_not_an_error(tmp_path):
     (w,) = config_warnings(cfg)
     assert "loading.T_end = 140 °C" in w and "extrapolated" in w
     assert config_warnings(config_from_dict({"loading": {"T_end": 90.0}})) == []
+
+
+def test_export_inp_refuses_hex27_before_building(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"'))
+    assert main(["export-inp", str(cfg), "-o", str(tmp_path / "m.inp")]) == 2
+    err = capsys.readouterr().err
+    assert "mesh.element = 'hex27'" in err and "CalculiX has no 27-node" in err
+    assert not (tmp_path / "m.inp").exists()
+
+
+@pytest.mark.slow
+def test_hex27_run_writes_its_elements_to_xdmf(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"')
+                   .replace("T_end = 60.0", "T_end = 43.0"))
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "-o", str(out), "-q"]) == 0
+    s = json.load(open(out / "summary.json"))
+    assert s["mesh"]["elements_by_type"] == {"wedge18": 8 * 4, "hexahedron27": 8 * 4 * 4}
+    with h5py.File(out / "fields.h5") as h5:
+        topo = h5["mesh/topology"][...]
+    # the mixed topology: per cell its XDMF code (0x29 Wedge_18, 0x32 Hexahedron_27) and nodes
+    codes, k = [], 0
+    while k < len(topo):
+        codes.append(int(topo[k]))
+        k += 1 + {0x29: 18, 0x32: 27}[int(topo[k])]
+    assert k == len(topo) and codes.count(0x29) == 32 and codes.count(0x32) == 128

@@ -62,6 +62,13 @@ def test_straight_fiber_matches_layered_cylinder_in_the_linear_regime(angle, par
 
 
 @pytest.mark.slow
+def test_hex27_fiber_matches_layered_cylinder():
+    c = fiber_vs_analytic(42.0, 5, "mean", T_end=28.0, element="hex27", integration="full")
+    assert abs(c.axial_strain / c.exact_axial_strain - 1) < 0.01, c
+    assert abs(c.twist_error) < 0.01, c
+
+
+@pytest.mark.slow
 def test_blocked_torque_matches_layered_cylinder():
     c = fiber_vs_analytic(31.0, end_rotation="fixed", T_end=28.0)
     assert abs(c.torque_error) < 0.01, c

@@ -63,9 +63,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tcpa: error: {exc}", file=sys.stderr)
         return 2
     if args.command == "export-inp":
-        from .export import write_inp
+        from .export import check_exportable, write_inp
         from .fem.model import build_model
 
+        try:
+            check_exportable(cfg)
+        except ConfigError as exc:
+            print(f"tcpa: error: {exc}", file=sys.stderr)
+            return 2
         path = write_inp(build_model(cfg), args.output)
         print(f"tcpa: wrote {path}")
         return 0

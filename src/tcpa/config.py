@@ -184,6 +184,9 @@ class Mesh:
                    "'tet': the paper's 10-node tetrahedra (gmsh), the section's arcs in `around` "
                    "divisions, size annulus width / per_annulus, per_turn layers (coil only)",
                    ("choice", ["swept", "tet"]))
+    element: str = _f("hex20", "swept mesh elements: 'hex20' (20-node hexahedra, 15-node wedges at the "
+                      "centre) or 'hex27' (27-node hexahedra, 18-node wedges; needs integration = "
+                      "'full'); docs/verification.md compares them", ("choice", ["hex20", "hex27"]))
     around: int = _f(8, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
     per_annulus: int = _f(1, "element divisions through each annulus", ("int", 1, 16))
     per_turn: int = _f(8, "element divisions along the fiber per coil turn (8: the validation stroke "
@@ -191,7 +194,8 @@ class Mesh:
     orientation: str = _f("point", "material frames at every quadrature point ('point') or one per "
                           "element at its centre ('element', as an Abaqus/CalculiX orientation "
                           "distribution holds them)", ("choice", ["point", "element"]))
-    integration: str = _f("reduced", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2)",
+    integration: str = _f("reduced", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2; "
+                          "hex20 only)",
                           ("choice", ["full", "reduced"]))
 
 
@@ -347,6 +351,13 @@ def _check_model(cfg: Config) -> None:
     if cfg.mesh.kind == "tet" and (cfg.geometry.turns * 4) % 1:
         raise ConfigError("geometry.turns", cfg.geometry.turns,
                           "must be a multiple of 0.25 with mesh.kind = 'tet' (quarter-turn extrusions)")
+    if cfg.mesh.element == "hex27" and cfg.mesh.kind != "swept":
+        raise ConfigError("mesh.element", cfg.mesh.element, "'hex27' is a swept-mesh element; "
+                          "mesh.kind = 'tet' has 10-node tetrahedra only")
+    if cfg.mesh.element == "hex27" and cfg.mesh.integration != "full":
+        raise ConfigError("mesh.integration", cfg.mesh.integration,
+                          "must be 'full' with mesh.element = 'hex27' (2x2x2 Gauss points leave the "
+                          "27-node hexahedron with spurious zero-energy modes)")
     if cfg.mesh.around % 4:
         raise ConfigError("mesh.around", cfg.mesh.around, "must be a multiple of 4 (>= 8)")
     # the positive-definiteness of the material is checked where the material is built

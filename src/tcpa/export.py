@@ -22,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .config import Config, ConfigError
 from .fem.model import CoilModel
 
-__all__ = ["write_inp", "secant_coefficient"]
+__all__ = ["check_exportable", "write_inp", "secant_coefficient"]
 
 _ABAQUS_TYPE = {("hexahedron20", "full"): "C3D20", ("hexahedron20", "reduced"): "C3D20R",
                 ("wedge15", "full"): "C3D15", ("wedge15", "reduced"): "C3D15",
@@ -53,10 +54,18 @@ def _temperature_table(T0: float, T_end: float, step: float = 2.0) -> list[float
     return [float(t) for t in temps]
 
 
+def check_exportable(cfg: Config) -> None:
+    """Raise ConfigError where the deck cannot hold the model."""
+    if cfg.mesh.element != "hex20":
+        raise ConfigError("mesh.element", cfg.mesh.element, "must be 'hex20' for export-inp: "
+                          "CalculiX has no 27-node hexahedron or 18-node wedge")
+
+
 def write_inp(model: CoilModel, path: str | Path) -> Path:
     """Write the model's input deck; returns the path. Node NN+1 is the reference node, NN+2 the
     rigid body's rotation node (its displacements are the rotation)."""
     cfg = model.config
+    check_exportable(cfg)
     ld, mat = cfg.loading, cfg.material
     T_ref = mat.T_ref if mat.T_ref is not None else ld.T0
     mesh, st = model.mesh, model.structure

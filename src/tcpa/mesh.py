@@ -2,8 +2,10 @@
 
 The circular cross-section is meshed once as a polar grid (rings that conform to the annulus
 and core interfaces; 6-node triangles at the centre, 8-node quadrilaterals elsewhere) and swept
-along the centerline into 15-node wedges and 20-node hexahedra. Every node is placed on the exact
-geometry X = c(q) + s1 n(q) + s2 b(q). Node orderings follow VTK (= Abaqus C3D20 / C3D15).
+along the centerline into 15-node wedges and 20-node hexahedra (element = 'hex20'), or, with
+9-node quadrilaterals, into 18-node wedges and 27-node hexahedra (element = 'hex27'). Every node
+is placed on the exact geometry X = c(q) + s1 n(q) + s2 b(q), the quadrilaterals' centre nodes at
+the polar midpoint of their ring sector. Node orderings follow VTK (= Abaqus C3D20 / C3D15).
 """
 
 from __future__ import annotations
@@ -18,9 +20,9 @@ __all__ = ["ElementBlock", "FiberMesh", "section_radii", "swept_mesh", "tet_mesh
 
 @dataclass(frozen=True)
 class ElementBlock:
-    """Elements of one type. kind: 'hexahedron20' or 'wedge15' (meshio names)."""
+    """Elements of one type (meshio's name in kind)."""
 
-    kind: str  # 'hexahedron20', 'wedge15' or 'tetra10' (meshio names)
+    kind: str  # 'hexahedron20', 'wedge15', 'hexahedron27', 'wedge18' or 'tetra10' (meshio names)
     connectivity: np.ndarray  #: (n_elements, n_nodes_per_element) node indices
     annulus: np.ndarray  #: (n_elements,) 1-based annulus id of each element
     core: np.ndarray  #: (n_elements,) True where the element is in the core
@@ -61,9 +63,9 @@ def section_radii(fiber_radius: float, partitions: int, core_radius: float,
     return np.array(radii)
 
 
-def _section(radii: np.ndarray, around: int):
-    """Polar quadratic section mesh. Returns (coords (n2,2), is_corner (n2,), tri6, quad8, ring of
-    each tri / quad)."""
+def _section(radii: np.ndarray, around: int, quad_centres: bool = False):
+    """Polar quadratic section mesh. Returns (coords (n2,2), is_corner (n2,), tri6, quad8 (quad9
+    with quad_centres: the ring sector's centre node last), ring of each tri / quad)."""
     m, A = len(radii) - 1, around
     coords: list[tuple[float, float]] = [(0.0, 0.0)]
     corner = [True]
@@ -89,26 +91,35 @@ def _section(radii: np.ndarray, around: int):
         tri.append([0, V[1, i], V[1, i1], Mr[0, i], C[1, i], Mr[0, i1]])
         tri_ring.append(0)
         for j in range(1, m):
-            quad.append([V[j, i], V[j + 1, i], V[j + 1, i1], V[j, i1],
-                         Mr[j, i], C[j + 1, i], Mr[j, i1], C[j, i]])
+            q = [V[j, i], V[j + 1, i], V[j + 1, i1], V[j, i1], Mr[j, i], C[j + 1, i], Mr[j, i1], C[j, i]]
+            if quad_centres:
+                q.append(add(0.5 * (radii[j] + radii[j + 1]), 2 * math.pi * (i + 0.5) / A, False))
+            quad.append(q)
             quad_ring.append(j)
     return (np.array(coords), np.array(corner), np.array(tri, dtype=np.int64).reshape(-1, 6),
-            np.array(quad, dtype=np.int64).reshape(-1, 8), np.array(tri_ring), np.array(quad_ring))
+            np.array(quad, dtype=np.int64).reshape(-1, 9 if quad_centres else 8), np.array(tri_ring),
+            np.array(quad_ring))
 
 
 def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: float,
-               around: int, per_annulus: int, layers: int) -> FiberMesh:
+               around: int, per_annulus: int, layers: int, element: str = "hex20") -> FiberMesh:
     """Sweep the section along `centerline` (an object with param_end and
-    section_to_space(q, s1, s2)) in `layers` equal element layers."""
+    section_to_space(q, s1, s2)) in `layers` equal element layers; element: 'hex20' (20-node
+    hexahedra and 15-node wedges) or 'hex27' (27-node hexahedra and 18-node wedges)."""
+    if element not in ("hex20", "hex27"):
+        raise ValueError(f"element must be 'hex20' or 'hex27', got {element!r}")
+    full = element == "hex27"
     radii = section_radii(fiber_radius, partitions, core_radius, per_annulus)
-    xy, is_corner, tri, quad, tri_ring, quad_ring = _section(radii, around)
+    xy, is_corner, tri, quad, tri_ring, quad_ring = _section(radii, around, quad_centres=full)
     n2 = len(xy)
-    corner_ids = np.flatnonzero(is_corner)
+    # nodes of the mid-layer sections: the corners (hex20: vertical mid-edge nodes), or the whole
+    # section (hex27: also the side-face centres and the body centres)
+    corner_ids = np.arange(n2) if full else np.flatnonzero(is_corner)
     corner_pos = -np.ones(n2, dtype=np.int64)
     corner_pos[corner_ids] = np.arange(len(corner_ids))
     nc = len(corner_ids)
     L = layers
-    # node numbering: full section at every even layer (2l), corners only at odd layers (2l+1)
+    # node numbering: full section at every even layer (2l), mid-layer nodes at odd layers (2l+1)
     per_pair = n2 + nc
     even = lambda l, k: l * per_pair + k  # noqa: E731
     odd = lambda l, k: l * per_pair + n2 + corner_pos[k]  # noqa: E731
@@ -125,27 +136,34 @@ def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: fl
     nodes = centerline.section_to_space(q, s[:, 0], s[:, 1])
 
     def sweep(el2d, n_corner):
-        cs, ms = el2d[:, :n_corner], el2d[:, n_corner:]
+        cs, ms = el2d[:, :n_corner], el2d[:, n_corner:2 * n_corner]
         out = []
         for l in range(L):
-            out.append(np.hstack([even(l, cs), even(l + 1, cs), even(l, ms), even(l + 1, ms),
-                                  odd(l, cs)]))
+            parts = [even(l, cs), even(l + 1, cs), even(l, ms), even(l + 1, ms), odd(l, cs)]
+            if full and n_corner == 4:  # VTK: faces x = -1, x = 1, y = -1, y = 1, z = -1, z = 1; centre
+                ctr = el2d[:, 8:9]
+                parts += [odd(l, ms[:, [3, 1, 0, 2]]), even(l, ctr), even(l + 1, ctr), odd(l, ctr)]
+            elif full:  # VTK: faces (0,1,4,3), (1,2,5,4), (2,0,3,5)
+                parts.append(odd(l, ms))
+            out.append(np.hstack(parts))
         return np.vstack(out)
 
     mid = 0.5 * (radii[:-1] + radii[1:])
     width = fiber_radius / partitions
     ring_annulus = np.minimum((mid / width).astype(int) + 1, partitions)
     ring_core = mid < core_radius
+    kinds = ("wedge18", "hexahedron27") if full else ("wedge15", "hexahedron20")
     blocks = []
-    for kind, el2d, ring, nco in (("wedge15", tri, tri_ring, 3), ("hexahedron20", quad, quad_ring, 4)):
+    for kind, el2d, ring, nco in ((kinds[0], tri, tri_ring, 3), (kinds[1], quad, quad_ring, 4)):
         if len(el2d) == 0:
             continue
         conn = sweep(el2d, nco)
         ring_all = np.tile(ring, L)
         blocks.append(ElementBlock(kind, conn, ring_annulus[ring_all], ring_core[ring_all]))
+    quad_name = "quad9" if full else "quad8"
     faces = {
-        "bottom": [("triangle6", even(0, tri)), ("quad8", even(0, quad))],
-        "top": [("triangle6", even(L, tri)), ("quad8", even(L, quad))],
+        "bottom": [("triangle6", even(0, tri)), (quad_name, even(0, quad))],
+        "top": [("triangle6", even(L, tri)), (quad_name, even(L, quad))],
     }
     groups = {"bottom": even(0, np.arange(n2)), "top": even(L, np.arange(n2))}
     return FiberMesh(nodes, q, tuple(blocks), groups, faces, L)

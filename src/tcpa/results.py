@@ -128,7 +128,9 @@ def write_figure(path: Path, fig) -> None:
     write_atomic(path, buf.getvalue())
 
 
-_XDMF_TYPE = {"tetra10": 0x26, "wedge15": 0x28, "hexahedron20": 0x30}  # XDMF 'Mixed' topology codes
+# XDMF 'Mixed' topology codes (node orders as VTK's)
+_XDMF_TYPE = {"tetra10": 0x26, "wedge15": 0x28, "wedge18": 0x29, "hexahedron20": 0x30,
+              "hexahedron27": 0x32}
 
 
 class FieldWriter:

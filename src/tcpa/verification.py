@@ -49,7 +49,8 @@ class FiberComparison:
 def fiber_vs_analytic(surface_angle: float, partitions: int = 5, sampling: str = "mean",
                       T_end: float = 28.0, end_rotation: str = "free", load: float = 0.0,
                       layers: int = 20, around: int = 8, integration: str = "reduced",
-                      thermal_strain: str = "integral", temperature_step: float = 5.0) -> FiberComparison:
+                      thermal_strain: str = "integral", temperature_step: float = 5.0,
+                      element: str = "hex20") -> FiberComparison:
     """Heat a straight fiber (length 40 r_f, d = 1 mm) from 23 °C to T_end in the 3D model and
     compare with the exact linear layered-cylinder solution at T_end."""
     doc = {"model": {"kind": "fiber"}, "fiber": {"layers": layers, "end_rotation": end_rotation},
@@ -57,7 +58,7 @@ def fiber_vs_analytic(surface_angle: float, partitions: int = 5, sampling: str =
            "material": {"thermal_strain": thermal_strain},
            "loading": {"load": load, "T_end": T_end, "load_increments": 1,
                        "temperature_step": temperature_step},
-           "mesh": {"around": around, "integration": integration},
+           "mesh": {"around": around, "integration": integration, "element": element},
            "output": {"xdmf": False, "plot": False}}
     cfg = config_from_dict(doc)
     with tempfile.TemporaryDirectory() as d:

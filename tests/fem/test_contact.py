@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from tcpa.fem.contact import Contact, outer_surface, penalty_law
+from tcpa.fem.contact import QUAD8, QUAD9, TRI6, Contact, _shape, outer_surface, penalty_law
 from tcpa.geometry import Straight
 from tcpa.mesh import ElementBlock, swept_mesh
 
 
-def two_fibers(offset_x, radius=0.5, length=1.0, around=16, layers=2):
-    m = swept_mesh(Straight(length), radius, 2, 0.0, around, 1, layers)
+def two_fibers(offset_x, radius=0.5, length=1.0, around=16, layers=2, element="hex20"):
+    m = swept_mesh(Straight(length), radius, 2, 0.0, around, 1, layers, element)
     n1 = len(m.nodes)
     nodes = np.vstack([m.nodes, m.nodes + [offset_x, 0.0, 0.0]])
     blocks = [ElementBlock(b.kind, b.connectivity + k * n1, b.annulus, b.core)
@@ -23,9 +23,10 @@ def two_fibers(offset_x, radius=0.5, length=1.0, around=16, layers=2):
     return nodes, surf
 
 
-def test_outer_surface_area_and_outward_normals():
-    nodes, surf = two_fibers(3.0)
-    assert surf.faces.shape == (2 * 16 * 2, 8)
+@pytest.mark.parametrize("element,face_nodes", [("hex20", 8), ("hex27", 9)])
+def test_outer_surface_area_and_outward_normals(element, face_nodes):
+    nodes, surf = two_fibers(3.0, element=element)
+    assert surf.faces.shape == (2 * 16 * 2, face_nodes)
     # the quadratic faces reproduce the cylinders' lateral area closely
     assert surf.weight.sum() == pytest.approx(2 * 2 * math.pi * 0.5 * 1.0, rel=2e-4)
     # separated fibers: nothing in contact, every gap to the other fiber close to 3 - 1
@@ -36,8 +37,9 @@ def test_outer_surface_area_and_outward_normals():
     assert g.min() == pytest.approx(2.0, abs=2e-3)
 
 
-def test_only_the_faces_at_the_end_caps_have_open_sides():
-    nodes, surf = two_fibers(3.0, layers=3)
+@pytest.mark.parametrize("element", ["hex20", "hex27"])
+def test_only_the_faces_at_the_end_caps_have_open_sides(element):
+    nodes, surf = two_fibers(3.0, layers=3, element=element)
     n_open = surf.open_side.sum(axis=1)
     at_end = np.isin(np.arange(len(surf.faces)), np.flatnonzero(n_open))
     assert set(n_open) == {0, 1}
@@ -81,8 +83,9 @@ def _assembled(c, x, F, want_tangent=True):
     return r.energy, f, K
 
 
-def test_contact_forces_and_tangent_match_finite_differences():
-    nodes, surf = two_fibers(0.985, around=8, layers=1)
+@pytest.mark.parametrize("element", ["hex20", "hex27"])
+def test_contact_forces_and_tangent_match_finite_differences(element):
+    nodes, surf = two_fibers(0.985, around=8, layers=1, element=element)
     c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3)
     rng = np.random.default_rng(4)
     x = nodes + 2e-3 * rng.normal(size=nodes.shape)
@@ -173,3 +176,22 @@ def test_blending_keeps_the_total_contact_force_of_straight_fibers(monkeypatch):
     _one_face_per_point(monkeypatch)
     F1 = c.total_force(c.evaluate(nodes, False))
     assert F > 0 and F == pytest.approx(F1, rel=0.02)
+
+
+@pytest.mark.parametrize("kind", [QUAD8, QUAD9, TRI6])
+def test_face_shape_functions_are_nodal_and_their_derivatives_match_finite_differences(kind):
+    quad = [(-1, -1), (1, -1), (1, 1), (-1, 1), (0, -1), (1, 0), (0, 1), (-1, 0)]
+    ref = {QUAD8: quad, QUAD9: quad + [(0, 0)],
+           TRI6: [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5)]}[kind]
+    assert np.allclose([_shape(kind, float(a), float(b), 0.0)[0] for a, b in ref], np.eye(len(ref)),
+                       atol=1e-14)
+    a, b, h = 0.23, 0.31, 1e-6
+    N, d, dd = _shape(kind, a, b, 0.0)
+    assert N.sum() == pytest.approx(1.0)
+    for k, (da, db) in enumerate(((h, 0), (0, h))):
+        Np, dp, _ = _shape(kind, a + da, b + db, 0.0)
+        Nm, dm, _ = _shape(kind, a - da, b - db, 0.0)
+        assert np.allclose((Np - Nm) / (2 * h), d[:, k], atol=1e-8)
+        second = (dp - dm) / (2 * h)  # ∂/∂ξ_k of (∂N/∂ξ, ∂N/∂η)
+        assert np.allclose(second[:, 0], dd[:, 0 if k == 0 else 1], atol=1e-6)
+        assert np.allclose(second[:, 1], dd[:, 1 if k == 0 else 2], atol=1e-6)

@@ -4,7 +4,10 @@ import pytest
 from tcpa.fem.elements import element_type, quadrature, reference_nodes
 
 
-@pytest.mark.parametrize("kind", ["hexahedron20", "wedge15", "tetra10"])
+KINDS = ["hexahedron20", "wedge15", "hexahedron27", "wedge18", "tetra10"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_nodal_basis_and_partition_of_unity(kind):
     et = element_type(kind)
     N, dN = et.shape(reference_nodes(kind))
@@ -19,7 +22,7 @@ def test_nodal_basis_and_partition_of_unity(kind):
 
 
 def test_shape_gradient_matches_finite_difference():
-    for kind in ("hexahedron20", "wedge15", "tetra10"):
+    for kind in KINDS:
         et = element_type(kind)
         x = np.array([[0.21, 0.13, 0.3]])
         _, dN = et.shape(x)
@@ -31,13 +34,14 @@ def test_shape_gradient_matches_finite_difference():
             assert np.allclose(fd, dN[:, :, d], atol=1e-8)
 
 
-@pytest.mark.parametrize("kind,volume", [("hexahedron20", 8.0), ("wedge15", 1.0)])
+@pytest.mark.parametrize("kind,volume", [("hexahedron20", 8.0), ("wedge15", 1.0), ("hexahedron27", 8.0),
+                                         ("wedge18", 1.0)])
 @pytest.mark.parametrize("integration", ["full", "reduced"])
 def test_quadrature_volume_and_exactness(kind, volume, integration):
     P, W = quadrature(kind, integration)
     assert W.sum() == pytest.approx(volume)
     # degree 2 in each variable is exact for both rules
-    if kind == "hexahedron20":
+    if kind.startswith("hexahedron"):
         exact = 8.0 / 9.0  # ∫ x² y² over [-1,1]^2 × ∫1 dz = (2/3)(2/3)(2)
         assert (W * P[:, 0] ** 2 * P[:, 1] ** 2).sum() == pytest.approx(exact)
     else:
@@ -74,6 +78,7 @@ def _zero_modes(kind_or_mesh, integration):
 @pytest.mark.parametrize("kind,integration,expected", [
     ("hexahedron20", "full", 6), ("wedge15", "full", 6), ("wedge15", "reduced", 6), ("tetra10", "full", 6),
     ("hexahedron20", "reduced", 12),  # the 2x2x2 hexahedron's known spurious modes, alone ...
+    ("hexahedron27", "full", 6), ("wedge18", "full", 6), ("wedge18", "reduced", 6),
 ])
 def test_single_element_zero_energy_modes(kind, integration, expected):
     assert _zero_modes(kind, integration) == expected
@@ -90,3 +95,21 @@ def test_tet_quadrature_integrates_quadratics():
     assert W.sum() == pytest.approx(1 / 6)
     assert (W * P[:, 0] ** 2).sum() == pytest.approx(1 / 60)  # ∫ x² over the unit tetrahedron
     assert (W * P[:, 0] * P[:, 1]).sum() == pytest.approx(1 / 120)
+
+
+def test_triquadratic_elements_reproduce_biquadratic_fields():
+    # the 27- and 18-node spaces hold x² y² z² (hexahedron) and x² z², x y z² (wedge), which the
+    # 20- and 15-node serendipity spaces do not
+    pts = np.random.default_rng(1).uniform(0, 0.4, (10, 3))
+    for kind, f in (("hexahedron27", lambda x: x[:, 0] ** 2 * x[:, 1] ** 2 * x[:, 2] ** 2),
+                    ("wedge18", lambda x: x[:, 0] ** 2 * x[:, 2] ** 2 + x[:, 0] * x[:, 1] * x[:, 2] ** 2)):
+        N, _ = element_type(kind).shape(pts)
+        assert np.allclose(N @ f(reference_nodes(kind)), f(pts))
+        serendipity = kind.replace("27", "20").replace("18", "15")
+        N20, _ = element_type(serendipity).shape(pts)
+        assert not np.allclose(N20 @ f(reference_nodes(serendipity)), f(pts))
+
+
+def test_hex27_under_reduced_integration_has_spurious_modes():
+    # why the config refuses mesh.element = 'hex27' with integration = 'reduced'
+    assert _zero_modes("hexahedron27", "reduced") > 6

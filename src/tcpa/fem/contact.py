@@ -49,7 +49,7 @@ from scipy.spatial import cKDTree
 
 __all__ = ["ContactSurface", "Contact", "ContactResult", "outer_surface"]
 
-QUAD8, TRI6 = 0, 1
+QUAD8, TRI6, QUAD9 = 0, 1, 2
 # a projection counts as on a face up to this far outside it (in ξ): at the convex edges between
 # faces no slave point falls through the gap between the faces' normal cones
 INSIDE_TOL = 0.05
@@ -61,14 +61,20 @@ _FACES = {  # per element kind: faces as (corners..., mid-edge nodes...), VTK no
                      (2, 3, 7, 6, 10, 19, 14, 18), (3, 0, 4, 7, 11, 16, 15, 19)],
     "wedge15": [(0, 1, 4, 3, 6, 13, 9, 12), (1, 2, 5, 4, 7, 14, 10, 13), (2, 0, 3, 5, 8, 12, 11, 14),
                 (0, 1, 2, 6, 7, 8), (3, 4, 5, 9, 10, 11)],
+    "hexahedron27": [(0, 1, 2, 3, 8, 9, 10, 11, 24), (4, 5, 6, 7, 12, 13, 14, 15, 25),
+                     (0, 1, 5, 4, 8, 17, 12, 16, 22), (1, 2, 6, 5, 9, 18, 13, 17, 21),
+                     (2, 3, 7, 6, 10, 19, 14, 18, 23), (3, 0, 4, 7, 11, 16, 15, 19, 20)],
+    "wedge18": [(0, 1, 4, 3, 6, 13, 9, 12, 15), (1, 2, 5, 4, 7, 14, 10, 13, 16),
+                (2, 0, 3, 5, 8, 12, 11, 14, 17), (0, 1, 2, 6, 7, 8), (3, 4, 5, 9, 10, 11)],
     "tetra10": [(0, 1, 2, 4, 5, 6), (0, 1, 3, 4, 8, 7), (1, 2, 3, 5, 9, 8), (2, 0, 3, 6, 7, 9)],
 }
-_FLIP = {8: [0, 3, 2, 1, 7, 6, 5, 4], 6: [0, 2, 1, 5, 4, 3]}
+_FLIP = {8: [0, 3, 2, 1, 7, 6, 5, 4], 9: [0, 3, 2, 1, 7, 6, 5, 4, 8], 6: [0, 2, 1, 5, 4, 3]}
+_KIND_OF_SIZE = {8: QUAD8, 9: QUAD9, 6: TRI6}
 
 
 def _face_rule(kind: int) -> tuple[np.ndarray, np.ndarray]:
     """Slave points (ζ) and weights on the reference face."""
-    if kind == QUAD8:
+    if kind != TRI6:
         g, w = np.polynomial.legendre.leggauss(3)
         Z = np.array([(a, b) for b in g for a in g])
         W = np.array([wa * wb for wb in w for wa in w])
@@ -83,7 +89,7 @@ def _face_rule(kind: int) -> tuple[np.ndarray, np.ndarray]:
 def _shape(kind, xi, eta, z):
     """Face shape functions N (n,), ∂N/∂(ξ,η) (n, 2) and second derivatives (n, 3: ξξ, ξη, ηη);
     z: a zero of the working scalar type (float or complex)."""
-    n = 8 if kind == 0 else 6
+    n = 8 if kind == 0 else (9 if kind == 2 else 6)
     N, d, dd = np.zeros(n) + z, np.zeros((n, 2)) + z, np.zeros((n, 3)) + z
     _shape_into(kind, xi, eta, N, d, dd)
     return N, d, dd
@@ -116,6 +122,20 @@ def _shape_into(kind, xi, eta, N, d, dd):
         d[7, 0], d[7, 1] = -0.5 * (1 - eta * eta), -eta * (1 - xi)
         dd[7, 0], dd[7, 1], dd[7, 2] = 0.0 * z, eta, -(1 - xi)
         return
+    if kind == 2:  # biquadratic Lagrange: products of 1D quadratics l_-1, l_0, l_1
+        lx = (0.5 * xi * (xi - 1), 1 - xi * xi, 0.5 * xi * (xi + 1))
+        ly = (0.5 * eta * (eta - 1), 1 - eta * eta, 0.5 * eta * (eta + 1))
+        dx = (xi - 0.5, -2 * xi, xi + 0.5)
+        dy = (eta - 0.5, -2 * eta, eta + 0.5)
+        ddx = (1.0 + z, -2.0 + z, 1.0 + z)
+        # node a at (i, j) in {0, 1, 2}² (ξ = i - 1, η = j - 1): corners, mid-sides, centre
+        ij = ((0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1))
+        for a in range(9):
+            i, j = ij[a]
+            N[a] = lx[i] * ly[j]
+            d[a, 0], d[a, 1] = dx[i] * ly[j], lx[i] * dy[j]
+            dd[a, 0], dd[a, 1], dd[a, 2] = ddx[i] * ly[j], dx[i] * dy[j], lx[i] * ddx[j]
+        return
     dd[:, :] = z
     d[1, 1] = d[2, 0] = z
     L = 1 - xi - eta
@@ -136,7 +156,7 @@ def _shape_into(kind, xi, eta, N, d, dd):
 
 @njit(cache=True)
 def _inside(kind, xi, eta, tol):
-    if kind == 0:
+    if kind != 1:
         return abs(xi) <= 1 + tol and abs(eta) <= 1 + tol
     return xi >= -tol and eta >= -tol and xi + eta <= 1 + tol
 
@@ -378,7 +398,7 @@ class ContactSurface:
     """The outer surface: faces with outward normals, their slave points and exclusion data."""
 
     faces: np.ndarray  #: (nf, nfn) node indices, ordered so that the normal points outward
-    kind: int  #: QUAD8 or TRI6
+    kind: int  #: QUAD8, QUAD9 or TRI6
     arc: np.ndarray  #: (nf,) mm, arc-length coordinate of each face's centre along its fiber
     body: np.ndarray  #: (nf,) fiber id (faces of different fibers never exclude each other)
     zeta: np.ndarray  #: (nq, 2) slave points on the reference face
@@ -410,7 +430,7 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
     on_end = np.zeros(len(nodes), dtype=bool)
     on_end[end_nodes] = True
     found = []
-    corner_counts = {8: 4, 6: 3}
+    corner_counts = {8: 4, 9: 4, 6: 3}
     all_keys = []
     for size, parts in by_size.items():
         nc = corner_counts[size]
@@ -431,8 +451,8 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
         raise ValueError("contact needs one face kind on the outer surface, found "
                          f"{[s for s, _, _ in found]}")
     size, F, O = found[0]
-    kind = QUAD8 if size == 8 else TRI6
-    c0 = 0.0 if kind == QUAD8 else 1.0 / 3.0
+    kind = _KIND_OF_SIZE[size]
+    c0 = 1.0 / 3.0 if kind == TRI6 else 0.0
     N, dN, _ = _shape(kind, c0, c0, 0.0)
     X = nodes[F]
     n = np.cross(np.einsum("a,fak->fk", dN[:, 0], X), np.einsum("a,fak->fk", dN[:, 1], X))
@@ -450,7 +470,7 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
         t2 = np.einsum("a,fak->fk", dq[:, 1], X)
         weight[:, q] = W[q] * np.linalg.norm(np.cross(t1, t2), axis=1)
     open_side = np.zeros((len(F), 4), dtype=bool)
-    if kind == QUAD8:
+    if kind != TRI6:
         sides = [F[:, [0, 3]], F[:, [1, 2]], F[:, [0, 1]], F[:, [3, 2]]]
         keys = [tuple(k) for side in sides for k in np.sort(side, axis=1)]
         count: dict[tuple, int] = {}
@@ -523,7 +543,7 @@ class Contact:
         cand_face = np.repeat(pairs[:, 1], nq)
         # within reach of the master face: inside its bounding sphere, and within `search` of its
         # mean plane (plus the face's own bulge out of that plane)
-        if s.kind == QUAD8:
+        if s.kind != TRI6:
             nc = np.cross(xf[:, 2] - xf[:, 0], xf[:, 3] - xf[:, 1])
         else:
             nc = np.cross(xf[:, 1] - xf[:, 0], xf[:, 2] - xf[:, 0])
@@ -543,7 +563,7 @@ class Contact:
         g, xi, eta, inside = project_candidates(x, F, s.phi, self.pt_face, self.pt_q, F, s.kind,
                                                 cand_pt, cand_face)
         dist = np.abs(g)
-        if s.kind == QUAD8:
+        if s.kind != TRI6:
             # every face whose blending weight is nonzero there, less those (the far side of a
             # fiber) more than the search distance beyond the nearest of them
             dist[np.maximum(np.abs(xi), np.abs(eta)) >= 1.0 + BLEND] = np.inf

@@ -1,5 +1,8 @@
-"""Quadratic solid elements: 20-node hexahedron, 15-node wedge and 10-node tetrahedron (VTK /
-Abaqus node order).
+"""Quadratic solid elements: 20-node (serendipity) and 27-node (triquadratic) hexahedra, 15- and
+18-node wedges, 10-node tetrahedron (VTK node order; for the 20/15/10-node ones also Abaqus's).
+The 27- and 18-node elements add the face-centre nodes of the quadrilateral faces (VTK order:
+the hexahedron's faces x = -1, x = 1, y = -1, y = 1, z = -1, z = 1, then its centre; the wedge's
+faces (0,1,4,3), (1,2,5,4), (2,0,3,5)).
 
 Shape functions are the nodal (Lagrange-interpolating) basis of each element's serendipity
 polynomial space, obtained by inverting the Vandermonde matrix at the nodes; quadrature rules are
@@ -34,17 +37,24 @@ _WEDGE15_MONOMIALS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (1,
                       (0, 1, 2)]
 
 
+_HEX27_MONOMIALS = [(i, j, k) for k in range(3) for j in range(3) for i in range(3)]
+_WEDGE18_MONOMIALS = [(i, j, k) for k in range(3) for j in range(3) for i in range(3 - j)]
+_HEX_FACE_CENTRES = [(-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1), (0, 0, 0)]
+_WEDGE_FACE_CENTRES = [(0.5, 0, 0), (0.5, 0.5, 0), (0, 0.5, 0)]
 _TET10_MONOMIALS = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (0, 2, 0), (0, 0, 2),
                     (1, 1, 0), (0, 1, 1), (1, 0, 1)]
-_SPACES = {"hexahedron20": (_HEX_CORNERS, _HEX_EDGES, _HEX20_MONOMIALS),
-           "wedge15": (_WEDGE_CORNERS, _WEDGE_EDGES, _WEDGE15_MONOMIALS),
-           "tetra10": (_TET_CORNERS, _TET_EDGES, _TET10_MONOMIALS)}
+# per kind: corners, edges (mid-edge nodes), further nodes (face and body centres), monomials
+_SPACES = {"hexahedron20": (_HEX_CORNERS, _HEX_EDGES, [], _HEX20_MONOMIALS),
+           "hexahedron27": (_HEX_CORNERS, _HEX_EDGES, _HEX_FACE_CENTRES, _HEX27_MONOMIALS),
+           "wedge15": (_WEDGE_CORNERS, _WEDGE_EDGES, [], _WEDGE15_MONOMIALS),
+           "wedge18": (_WEDGE_CORNERS, _WEDGE_EDGES, _WEDGE_FACE_CENTRES, _WEDGE18_MONOMIALS),
+           "tetra10": (_TET_CORNERS, _TET_EDGES, [], _TET10_MONOMIALS)}
 
 
 def reference_nodes(kind: str) -> np.ndarray:
-    corners, edges, _ = _SPACES[kind]
+    corners, edges, centres, _ = _SPACES[kind]
     mids = np.array([0.5 * (corners[a] + corners[b]) for a, b in edges])
-    return np.vstack([corners, mids])
+    return np.vstack([corners, mids] + ([np.array(centres, dtype=float)] if centres else []))
 
 
 def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +78,7 @@ def quadrature(kind: str, integration: str) -> tuple[np.ndarray, np.ndarray]:
         a, b = 0.5854101966249685, 0.1381966011250105
         P = np.array([[b, b, b], [a, b, b], [b, a, b], [b, b, a]])
         return P, np.full(4, 1.0 / 24.0)
-    if kind == "hexahedron20":
+    if kind in ("hexahedron20", "hexahedron27"):
         n = 3 if integration == "full" else 2
         x, w = _gauss(n)
         P = np.array([[a, b, c] for c in x for b in x for a in x])
@@ -106,7 +116,7 @@ class ElementType:
 
 @lru_cache(maxsize=None)
 def element_type(kind: str) -> ElementType:
-    monos = _SPACES[kind][2]
+    monos = _SPACES[kind][3]
     nodes = reference_nodes(kind)
     e = np.array(monos)
     V = np.prod(nodes[:, None, :] ** e[None], axis=2)  # (n_nodes, nm): V[a, m] = x_a^m

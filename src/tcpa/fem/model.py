@@ -157,7 +157,7 @@ def build_model(cfg: Config) -> CoilModel:
                         ms.per_annulus, ms.per_turn)
     else:
         mesh = swept_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
-                          ms.per_annulus, layers)
+                          ms.per_annulus, layers, ms.element)
     mesh_seconds = time.perf_counter() - t0
     blocks, frames, cores = [], [], []
     s = cfg.fiber_twist_sign

@@ -141,15 +141,19 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
                     for j in range(nd):
                         CBm[j] = (c0 * B0[j] + c1 * B1[j] + c2 * B2[j] + c3 * B3[j] + c4 * B4[j]
                                   + c5 * B5[j])
-                if gradient_split:  # the symmetric part of Bᵀ C B(F - ε)
+                C0, C1, C2, C3, C4, C5 = CB[0], CB[1], CB[2], CB[3], CB[4], CB[5]
+                if gradient_split:  # upper triangle of the symmetric part of Bᵀ C B(F - ε)
+                    P0, P1, P2, P3, P4, P5 = B[0], B[1], B[2], B[3], B[4], B[5]
                     for i in range(nd):
+                        b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
+                        c0, c1, c2 = CB[0, i], CB[1, i], CB[2, i]
+                        c3, c4, c5 = CB[3, i], CB[4, i], CB[5, i]
+                        Ki = Kl[i]
                         for j in range(i, nd):
-                            acc = 0.0
-                            for m in range(6):
-                                acc += B[m, i] * CB[m, j] + B[m, j] * CB[m, i]
-                            Kl[i, j] += 0.5 * acc
+                            Ki[j] += 0.5 * (b0 * C0[j] + b1 * C1[j] + b2 * C2[j] + b3 * C3[j]
+                                            + b4 * C4[j] + b5 * C5[j] + c0 * P0[j] + c1 * P1[j]
+                                            + c2 * P2[j] + c3 * P3[j] + c4 * P4[j] + c5 * P5[j])
                 else:  # upper triangle of Bᵀ (w C B), the inner loop contiguous in j
-                    C0, C1, C2, C3, C4, C5 = CB[0], CB[1], CB[2], CB[3], CB[4], CB[5]
                     for i in range(nd):
                         b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
                         Ki = Kl[i]

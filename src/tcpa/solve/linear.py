@@ -11,7 +11,9 @@ or 'mumps' is missing). All refine the solution iteratively against the full mat
 
 from __future__ import annotations
 
+import os
 import time
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,6 +24,20 @@ __all__ = ["LinearSolver", "LinearSolveError"]
 
 class LinearSolveError(RuntimeError):
     pass
+
+
+@lru_cache(maxsize=1)
+def _mkl_rt() -> str | None:
+    """Path of MKL's runtime library from the installed `mkl` wheel's file list, or None.
+    pypardiso otherwise looks for it by a recursive glob under sys.prefix (0.6 s per solver)."""
+    import importlib.metadata as md
+
+    try:
+        files = md.files("mkl") or []
+    except md.PackageNotFoundError:
+        return None
+    paths = sorted((str(f.locate()) for f in files if f.name.startswith("libmkl_rt")), key=len)
+    return next((p for p in paths if os.path.exists(p)), None)
 
 
 class LinearSolver:
@@ -48,6 +64,8 @@ class LinearSolver:
             try:
                 from pypardiso import PyPardisoSolver
 
+                if "PYPARDISO_MKL_RT" not in os.environ and _mkl_rt() is not None:
+                    os.environ["PYPARDISO_MKL_RT"] = _mkl_rt()
                 self._pardiso = PyPardisoSolver(mtype=-2)
             except (ImportError, OSError):
                 self.kind = "superlu"

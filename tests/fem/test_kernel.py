@@ -137,7 +137,7 @@ def test_gradient_split_forces_match_closed_form(straight_mesh):
         assert np.abs(fa - fe).max() > 1e-3 * np.abs(expected).max()
 
 
-def test_gradient_split_tangent_is_symmetric_part_of_jacobian(helix_mesh):
+def test_gradient_split_tangent_is_the_unsymmetric_jacobian(helix_mesh):
     _, mesh = helix_mesh
     rng = np.random.default_rng(12)
     u = 0.05 * rng.normal(size=mesh.nodes.shape)
@@ -158,7 +158,6 @@ def test_gradient_split_tangent_is_symmetric_part_of_jacobian(helix_mesh):
         um[nodes[j // 3], j % 3] -= h
         fd[:, j] = (assemble_global(b, up, C, E, len(mesh.nodes), gradient_split=True)[1][e]
                     - assemble_global(b, um, C, E, len(mesh.nodes), gradient_split=True)[1][e]) / (2 * h)
-    sym = 0.5 * (fd + fd.T)
-    assert np.linalg.norm(sym - Ke[e]) < 1e-6 * np.linalg.norm(Ke[e])
+    assert np.linalg.norm(fd - Ke[e]) < 1e-6 * np.linalg.norm(Ke[e])
     # the law is not conservative: the exact Jacobian is not symmetric
     assert np.linalg.norm(fd - fd.T) > 1e-4 * np.linalg.norm(fd)

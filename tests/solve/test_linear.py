@@ -41,6 +41,25 @@ def test_solvers_agree_and_reuse_their_analysis(tangent, kind):
         assert np.abs(x - x_ref / scale).max() <= 1e-7 * np.abs(x_ref / scale).max()
 
 
+@pytest.mark.parametrize("kind", ["pardiso", "mumps", "superlu"])
+def test_unsymmetric_matrix_is_solved_when_no_upper_triangle_is_given(kind):
+    if kind == "mumps":
+        pytest.importorskip("mumps")
+    rng = np.random.default_rng(3)
+    n = 200
+    A = sp.random(n, n, density=0.03, random_state=rng) + sp.diags(rng.uniform(1, 2, n))
+    A = (A + sp.random(n, n, density=0.0, random_state=rng)).tocsr()
+    A.sort_indices()
+    assert abs(A - A.T).max() > 0.1  # clearly unsymmetric
+    b = rng.normal(size=n)
+    ls = LinearSolver(kind)
+    ls.factorize(None, A)
+    x = ls.solve(b)
+    assert np.linalg.norm(A @ x - b) <= 1e-9 * np.linalg.norm(b)
+    ls.factorize(None, A)  # the analysis reused
+    assert np.allclose(ls.solve(b), x, rtol=1e-10, atol=1e-12)
+
+
 @pytest.mark.parametrize("kind", ["mumps", "superlu"])
 def test_singular_matrix_is_reported(kind):
     if kind == "mumps":

@@ -133,6 +133,7 @@ class Structure:
         """
         self.nodes = nodes
         self.gradient_split = gradient_split
+        self.symmetric = not gradient_split  #: whether the tangent is symmetric
         self.blocks = blocks
         n = len(nodes)
         self.n_nodes = n
@@ -343,8 +344,8 @@ class Structure:
         return r, (data if want_tangent else None), energy
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        """The full symmetric reduced tangent as CSR (a new matrix object sharing the pattern
-        arrays: no validation or copy of the pattern)."""
+        """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no
+        validation or copy of the pattern); symmetric unless gradient_split."""
         return self._csr(data, self.indices, self.indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:

@@ -9,9 +9,10 @@ tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm).
 With gradient_split (CalculiX 2.20's thermal kinematics, for like-for-like comparisons only) the
 thermal strain tensor ε (Eth holds it, engineering shears) is subtracted from the displacement
 gradient instead: E_e = ((F - ε)ᵀ(F - ε) - I)/2, S = C : E_e, still f_a = ∫ B_a(F)ᵀ S dV. That law
-is neither objective nor derived from a potential; its exact tangent is unsymmetric, so the
-kernel returns the symmetric part of B(F)ᵀ C B(F - ε) (Newton then converges linearly) and a NaN
-energy (the line search falls back to the residual norm).
+is neither objective nor derived from a potential: the kernel returns its exact, unsymmetric
+tangent B(F)ᵀ C B(F - ε) + (∇N_a · S ∇N_b) I (solved with an unsymmetric factorisation) and a NaN
+energy (the line search falls back to the residual norm). Its symmetric part alone made Newton
+converge linearly and stall on a five-turn coil near 103 °C (session 6).
 """
 
 from __future__ import annotations
@@ -142,33 +143,27 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
                         CBm[j] = (c0 * B0[j] + c1 * B1[j] + c2 * B2[j] + c3 * B3[j] + c4 * B4[j]
                                   + c5 * B5[j])
                 C0, C1, C2, C3, C4, C5 = CB[0], CB[1], CB[2], CB[3], CB[4], CB[5]
-                if gradient_split:  # upper triangle of the symmetric part of Bᵀ C B(F - ε)
-                    P0, P1, P2, P3, P4, P5 = B[0], B[1], B[2], B[3], B[4], B[5]
-                    for i in range(nd):
-                        b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
-                        c0, c1, c2 = CB[0, i], CB[1, i], CB[2, i]
-                        c3, c4, c5 = CB[3, i], CB[4, i], CB[5, i]
-                        Ki = Kl[i]
-                        for j in range(i, nd):
-                            Ki[j] += 0.5 * (b0 * C0[j] + b1 * C1[j] + b2 * C2[j] + b3 * C3[j]
-                                            + b4 * C4[j] + b5 * C5[j] + c0 * P0[j] + c1 * P1[j]
-                                            + c2 * P2[j] + c3 * P3[j] + c4 * P4[j] + c5 * P5[j])
-                else:  # upper triangle of Bᵀ (w C B), the inner loop contiguous in j
-                    for i in range(nd):
-                        b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
-                        Ki = Kl[i]
-                        for j in range(i, nd):
-                            Ki[j] += (b0 * C0[j] + b1 * C1[j] + b2 * C2[j] + b3 * C3[j]
-                                      + b4 * C4[j] + b5 * C5[j])
+                # upper triangle of Bᵀ (w C B) (all of Bᵀ (w C B(F - ε)) with gradient_split),
+                # the inner loop contiguous in j
+                for i in range(nd):
+                    b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
+                    Ki = Kl[i]
+                    for j in range(0 if gradient_split else i, nd):
+                        Ki[j] += (b0 * C0[j] + b1 * C1[j] + b2 * C2[j] + b3 * C3[j]
+                                  + b4 * C4[j] + b5 * C5[j])
                 for a in range(nen):  # geometric stiffness (∇N_a · S ∇N_b) I, upper (b >= a)
                     g0 = G[a, 0] * S[0] + G[a, 1] * S[5] + G[a, 2] * S[4]
                     g1 = G[a, 0] * S[5] + G[a, 1] * S[1] + G[a, 2] * S[3]
                     g2 = G[a, 0] * S[4] + G[a, 1] * S[3] + G[a, 2] * S[2]
-                    for b in range(a, nen):
+                    for b in range(0 if gradient_split else a, nen):
                         g = w * (g0 * G[b, 0] + g1 * G[b, 1] + g2 * G[b, 2])
                         for k in range(3):
                             Kl[3 * a + k, 3 * b + k] += g
-        if want_tangent:
+        if want_tangent and gradient_split:
+            for i in range(nd):
+                for j in range(nd):
+                    Ke[e, i, j] = Kl[i, j]
+        elif want_tangent:
             for i in range(nd):
                 Ke[e, i, i] = Kl[i, i]
                 for j in range(i + 1, nd):

@@ -1,7 +1,9 @@
-"""Sparse direct solvers for the (symmetric, possibly indefinite) reduced tangent.
+"""Sparse direct solvers for the reduced tangent: symmetric, possibly indefinite, or (CalculiX's
+non-conservative thermal law, thermal_measure = 'gradient') unsymmetric.
 
 'pardiso': MKL PARDISO through pypardiso's ctypes binding, matrix type -2 (real symmetric
-indefinite, Bunch–Kaufman pivoting), upper triangle only; the ordering and symbolic analysis
+indefinite, Bunch–Kaufman pivoting), upper triangle only, or 11 (real unsymmetric, the full
+matrix) where the tangent is not symmetric; the ordering and symbolic analysis
 (phase 11) are done once per sparsity pattern and reused, each Newton iteration pays only the
 numerical factorisation (phase 22) and the solve (33). 'mumps': MUMPS (python-mumps,
 sequential), symmetric LDLᵀ with pivoting on the upper triangle, the analysis reused likewise.
@@ -70,18 +72,23 @@ class LinearSolver:
             except (ImportError, OSError):
                 self.kind = "superlu"
 
-    def factorize(self, upper: sp.csr_matrix, full: sp.csr_matrix) -> None:
-        """Factorise K (upper: its upper triangle, for PARDISO; full: all of it, for the refinement
-        and SuperLU). The factors are kept for solve() until the next factorize()."""
+    def factorize(self, upper: sp.csr_matrix | None, full: sp.csr_matrix) -> None:
+        """Factorise K (upper: its upper triangle, for PARDISO and MUMPS, or None where K is not
+        symmetric; full: all of it, for the refinement and SuperLU). The factors are kept for
+        solve() until the next factorize()."""
         t0 = time.perf_counter()
+        symmetric = upper is not None
+        given = upper if symmetric else full
         if self.kind == "pardiso":
-            if self._pattern is not upper.indptr:  # a new pattern: 1-based index arrays, once
+            if self._pattern is not given.indptr:  # a new pattern: 1-based index arrays, once
                 self.release()  # the old pattern's factors and analysis
-                self._pattern = upper.indptr
-                self._ia = (upper.indptr + 1).astype(np.int32)
-                self._ja = (upper.indices + 1).astype(np.int32)
+                self._pattern = given.indptr
+                self._ia = (given.indptr + 1).astype(np.int32)
+                self._ja = (given.indices + 1).astype(np.int32)
                 self._analysed = False
-            err = self._call(22 if self._analysed else 12, upper.data, np.zeros(upper.shape[0]))[1]
+                # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
+                self._pardiso.mtype = -2 if symmetric else 11
+            err = self._call(22 if self._analysed else 12, given.data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
             if not self._analysed:
@@ -90,14 +97,14 @@ class LinearSolver:
                 # against the full matrix itself when the residual asks for it.
                 self._pardiso.iparm[7] = 0
             self._analysed = True
-            self._data = upper.data
+            self._data = given.data
             self._sol = None  # solve() calls _pardiso_solve (a bound method here would be a cycle)
         elif self.kind == "mumps":
-            if self._pattern is not upper.indptr:
-                self._pattern = upper.indptr
+            if self._pattern is not given.indptr:
+                self._pattern = given.indptr
                 self._analysed = False
             ctx = self._mumps
-            ctx.set_matrix(upper, symmetric=True)
+            ctx.set_matrix(given, symmetric=symmetric)
             try:
                 ctx.factor(reuse_analysis=self._analysed)
             except Exception as exc:  # mumps.MUMPSError: singular or out of memory

@@ -60,7 +60,8 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
             if data is not None:
-                solver.factorize(structure.upper_matrix(data), structure.matrix(data))
+                solver.factorize(structure.upper_matrix(data) if structure.symmetric else None,
+                                 structure.matrix(data))
                 status.factorizations += 1
                 timings.factorizations += 1
             du = solver.solve(-r)

@@ -4,7 +4,10 @@ scatter of element arrays into the reduced (constrained) sparse system.
 Law at each quadrature point (DESIGN §4): F = I + ∂u/∂X, E = (FᵀF - I)/2,
 S = C : (E - E_th) with C (MPa) and E_th already rotated to the global frame (Voigt order
 11, 22, 33, 23, 13, 12, engineering shears). Internal force f_a = ∫ B_aᵀ S dV (N);
-tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm).
+tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm). The material part of an element's
+tangent is one BLAS product Bsᵀ CBs of the B and w C B rows of all its points stacked (session 6:
+2.7× faster at one thread than the upper-triangle loops it replaced); the geometric part is summed
+per node pair over the points and added once.
 
 With gradient_split (CalculiX 2.20's thermal kinematics, for like-for-like comparisons only) the
 thermal strain tensor ε (Eth holds it, engineering shears) is subtracted from the displacement
@@ -81,7 +84,12 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
         B = np.empty((6, nd))
         Bt = np.empty((6, nd))
         CB = np.empty((6, nd))
-        Kl = np.zeros((nd, nd)) if want_tangent else np.zeros((1, 1))
+        # B and w C B(t) of every point, stacked: the material tangent is one product Bsᵀ CBs
+        nt = nq if want_tangent else 0
+        Bs = np.empty((6 * nt, nd))
+        CBs = np.empty((6 * nt, nd))
+        # geometric stiffness per node pair, summed over the points
+        Kg = np.zeros((nen, nen)) if want_tangent else np.zeros((1, 1))
         H = np.empty((3, 3))
         F = np.empty((3, 3))
         Fe = np.empty((3, 3))
@@ -142,33 +150,28 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
                     for j in range(nd):
                         CBm[j] = (c0 * B0[j] + c1 * B1[j] + c2 * B2[j] + c3 * B3[j] + c4 * B4[j]
                                   + c5 * B5[j])
-                C0, C1, C2, C3, C4, C5 = CB[0], CB[1], CB[2], CB[3], CB[4], CB[5]
-                # upper triangle of Bᵀ (w C B) (all of Bᵀ (w C B(F - ε)) with gradient_split),
-                # the inner loop contiguous in j
-                for i in range(nd):
-                    b0, b1, b2, b3, b4, b5 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
-                    Ki = Kl[i]
-                    for j in range(0 if gradient_split else i, nd):
-                        Ki[j] += (b0 * C0[j] + b1 * C1[j] + b2 * C2[j] + b3 * C3[j]
-                                  + b4 * C4[j] + b5 * C5[j])
+                for m in range(6):
+                    for j in range(nd):
+                        Bs[6 * q + m, j] = B[m, j]
+                        CBs[6 * q + m, j] = CB[m, j]
                 for a in range(nen):  # geometric stiffness (∇N_a · S ∇N_b) I, upper (b >= a)
-                    g0 = G[a, 0] * S[0] + G[a, 1] * S[5] + G[a, 2] * S[4]
-                    g1 = G[a, 0] * S[5] + G[a, 1] * S[1] + G[a, 2] * S[3]
-                    g2 = G[a, 0] * S[4] + G[a, 1] * S[3] + G[a, 2] * S[2]
-                    for b in range(0 if gradient_split else a, nen):
-                        g = w * (g0 * G[b, 0] + g1 * G[b, 1] + g2 * G[b, 2])
-                        for k in range(3):
-                            Kl[3 * a + k, 3 * b + k] += g
-        if want_tangent and gradient_split:
-            for i in range(nd):
-                for j in range(nd):
-                    Ke[e, i, j] = Kl[i, j]
-        elif want_tangent:
-            for i in range(nd):
-                Ke[e, i, i] = Kl[i, i]
-                for j in range(i + 1, nd):
-                    Ke[e, i, j] = Kl[i, j]
-                    Ke[e, j, i] = Kl[i, j]
+                    g0 = w * (G[a, 0] * S[0] + G[a, 1] * S[5] + G[a, 2] * S[4])
+                    g1 = w * (G[a, 0] * S[5] + G[a, 1] * S[1] + G[a, 2] * S[3])
+                    g2 = w * (G[a, 0] * S[4] + G[a, 1] * S[3] + G[a, 2] * S[2])
+                    Kga = Kg[a]
+                    for b in range(a, nen):
+                        Kga[b] += g0 * G[b, 0] + g1 * G[b, 1] + g2 * G[b, 2]
+        if want_tangent:
+            # material part Σ_q B_qᵀ (w C B_q) (B(F)ᵀ (w C B(F - ε)) with gradient_split: not
+            # symmetric) as one matrix product (BLAS); then the geometric part, symmetric
+            np.dot(Bs.T, CBs, Ke[e])
+            for a in range(nen):
+                for b in range(a, nen):
+                    g = Kg[a, b]
+                    for k in range(3):
+                        Ke[e, 3 * a + k, 3 * b + k] += g
+                        if b > a:
+                            Ke[e, 3 * b + k, 3 * a + k] += g
         for i in range(nd):
             fe[e, i] = fl[i]
         energy[e] = en

@@ -15,7 +15,10 @@ which shows what a tolerance costs in accuracy, so that the speeds can be compar
 accuracy.
 
     python bench/calculix.py [--turns N] [--per-turn K] [--T-end T] [--T-step dT] [--end guided|paper]
-                             [--thermal-measure gradient|linear|stretch] [--matched]
+                             [--thermal-measure gradient|linear|stretch] [--matched] [--repeat R]
+
+--repeat R runs each case R times and reports the shortest wall time (this machine is shared and
+its timings vary by up to 1.5x from run to run; the answers are the same every time).
 """
 
 from __future__ import annotations
@@ -95,6 +98,7 @@ def main() -> None:
     ap.add_argument("--thermal-measure", default="gradient", choices=["gradient", "linear", "stretch"])
     ap.add_argument("--matched", action="store_true",
                     help="also run tcpa loosened and CalculiX tightened (see the docstring)")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per case; the shortest wall counts")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
     doc = {"geometry": {"turns": args.turns},
@@ -104,17 +108,27 @@ def main() -> None:
            "loading": {"T_end": args.T_end, "temperature_step": args.T_step, "end": args.end},
            "contact": {"enabled": False}}  # the deck has none
     runs = []  # (label, wall, u_ref after the load step, at the end, iterations)
-    wall, ends, its, cfg, model = run_tcpa(doc)
+
+    def best_tcpa(d):
+        out = [run_tcpa(d) for _ in range(args.repeat)]
+        return min(out, key=lambda o: o[0])
+
+    def best_ccx(model, controls=""):
+        out = [run_ccx(model, controls) for _ in range(args.repeat)]
+        out = [o for o in out if o is not None]
+        return min(out, key=lambda o: o[0]) if out else None
+
+    wall, ends, its, cfg, model = best_tcpa(doc)
     print(f"mesh: {len(model.mesh.nodes)} nodes, {model.structure.n_dofs} DOF; T {cfg.loading.T0:g} -> "
           f"{args.T_end:g} °C every {args.T_step:g} °C")
     runs.append(("tcpa, default tolerances", wall, ends, its))
-    res = run_ccx(model)
+    res = best_ccx(model)
     runs.append(("CalculiX, default *CONTROLS", *res) if res else ("CalculiX, default *CONTROLS", None, None, 0))
     if args.matched:
         loose = {**doc, "solver": {"rtol": 1e-4, "utol": 1e-4}}
-        wall, ends, its, _, _ = run_tcpa(loose)
+        wall, ends, its, _, _ = best_tcpa(loose)
         runs.append(("tcpa, rtol = utol = 1e-4", wall, ends, its))
-        res = run_ccx(model, CCX_TIGHT)
+        res = best_ccx(model, CCX_TIGHT)
         runs.append(("CalculiX, tight *CONTROLS", *res) if res else ("CalculiX, tight *CONTROLS", None, None, 0))
     # per run: label, wall, u_ref after the load step, at the end (None where it failed), iterations
     runs = [(lab, w, e[1.0 if lab.startswith("CalculiX") else 1], e[2.0 if lab.startswith("CalculiX") else 2], it)

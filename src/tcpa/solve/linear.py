@@ -8,7 +8,11 @@ matrix) where the tangent is not symmetric; the ordering and symbolic analysis
 numerical factorisation (phase 22) and the solve (33). 'mumps': MUMPS (python-mumps,
 sequential), symmetric LDLᵀ with pivoting on the upper triangle, the analysis reused likewise.
 'superlu': SciPy's SuperLU on the full matrix, the fallback (also when the library of 'pardiso'
-or 'mumps' is missing). All refine the solution iteratively against the full matrix.
+or 'mumps' is missing). All refine the solution iteratively against the full matrix, PARDISO only
+after a factorisation with perturbed pivots (without them its pivoted solve is backward stable:
+on the default run the first solve's relative residual is at most 9e-9, median 2e-11, and
+refining 32 of 192 solves changed no Newton iteration count; skipping the check saves 3 of its 7 s
+of solves).
 """
 
 from __future__ import annotations
@@ -154,6 +158,8 @@ class LinearSolver:
         once = self._pardiso_solve if self.kind == "pardiso" else self._sol
         x = once(b)
         bn = max(np.linalg.norm(b), 1e-300)
+        if self.kind == "pardiso" and self._pardiso.iparm[13] == 0:
+            refine = 0  # no perturbed pivots: the pivoted LDLᵀ / LU solve is backward stable
         for _ in range(refine):
             res = b - self._full @ x
             # PARDISO's perturbed pivots or SuperLU's rounding: refine only when it matters

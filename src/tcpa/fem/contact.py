@@ -1,8 +1,8 @@
 """Frictionless self-contact of the fiber surface: penalty, Gauss point to surface (DESIGN §5).
 
 Every outer face of the mesh (the end caps excepted) is both slave and master (two-pass). At
-each slave point — the 3x3 Gauss points of a quad8 face, 6 points of a tri6 face — the closest
-point ξ* on every candidate master face is found by Newton's method, and the signed gap is
+each slave point — the 3x3 Gauss points of a quad8 or quad9 face, 6 points of a tri6 face — the
+closest point ξ* on every candidate master face is found by Newton's method, and the signed gap is
 g = (x_s - x_m(ξ*)) · n(ξ*), n the master's outward unit normal. The pressure of one pass is
 p(g) = -ε_N g for g <= -δ, ε_N (δ - g)² / (4δ) for |g| < δ and 0 for g >= δ (ε_N: penalty,
 N/mm³; δ: smoothing, mm): the plain penalty law with its kink at g = 0 rounded over ±δ, so that
@@ -18,8 +18,8 @@ Candidates come from a k-d tree of the faces' current centres (rebuilt at every 
 search follows the deformation): face pairs whose bounding spheres come within the search
 distance. Pairs on the same fiber closer than
 `exclusion` (mm of arc length) are never candidates, so a face does not contact its neighbours.
-Quad8 surfaces (the swept mesh) are blended across face edges. Neighbouring faces meet at a
-small kink, so where a slave point's closest point crosses from one face to the next the gap is
+Quad8 and quad9 surfaces (the swept mesh, hex20 or hex27) are blended across face edges.
+Neighbouring faces meet at a small kink, so where a slave point's closest point crosses from one face to the next the gap is
 continuous but its gradient (the normal) is not, and at a dented (concave) edge not even the
 gap: with one face per point the force jumps there, and Newton cycled without end on closed
 coils (period two, at the two deepest points, where the fiber's end corner dents the next

@@ -19,8 +19,8 @@ search follows the deformation): face pairs whose bounding spheres come within t
 distance. Pairs on the same fiber closer than
 `exclusion` (mm of arc length) are never candidates, so a face does not contact its neighbours.
 Quad8 and quad9 surfaces (the swept mesh, hex20 or hex27) are blended across face edges.
-Neighbouring faces meet at a small kink, so where a slave point's closest point crosses from one face to the next the gap is
-continuous but its gradient (the normal) is not, and at a dented (concave) edge not even the
+Neighbouring faces meet at a small kink, so where a slave point's closest point crosses from one
+face to the next the gap is continuous but its gradient (the normal) is not, and at a dented (concave) edge not even the
 gap: with one face per point the force jumps there, and Newton cycled without end on closed
 coils (period two, at the two deepest points, where the fiber's end corner dents the next
 turn). So a slave point pairs with every candidate face whose projection lies within BLEND of

@@ -20,10 +20,10 @@ distance. Pairs on the same fiber closer than
 `exclusion` (mm of arc length) are never candidates, so a face does not contact its neighbours.
 Quad8 and quad9 surfaces (the swept mesh, hex20 or hex27) are blended across face edges.
 Neighbouring faces meet at a small kink, so where a slave point's closest point crosses from one
-face to the next the gap is continuous but its gradient (the normal) is not, and at a dented (concave) edge not even the
-gap: with one face per point the force jumps there, and Newton cycled without end on closed
-coils (period two, at the two deepest points, where the fiber's end corner dents the next
-turn). So a slave point pairs with every candidate face whose projection lies within BLEND of
+face to the next the gap is continuous but its gradient (the normal) is not, and at a dented
+(concave) edge not even the gap: with one face per point the force jumps there, and Newton
+cycled without end on closed coils (period two, at the two deepest points, where the fiber's end
+corner dents the next turn). So a slave point pairs with every candidate face whose projection lies within BLEND of
 it (in ξ) and whose gap is within the search distance of the nearest one, and each pair's
 energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at |ξ| <= 1 -
 BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights

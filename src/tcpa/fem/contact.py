@@ -21,18 +21,18 @@ distance. Pairs on the same fiber closer than
 Quad8 and quad9 surfaces (the swept mesh, hex20 or hex27) are blended across face edges.
 Neighbouring faces meet at a small kink, so where a slave point's closest point crosses from one
 face to the next the gap is continuous but its gradient (the normal) is not, and at a dented
-(concave) edge not even the gap: with one face per point the force jumps there, and Newton
-cycled without end on closed coils (period two, at the two deepest points, where the fiber's end
-corner dents the next turn). So a slave point pairs with every candidate face whose projection lies within BLEND of
-it (in ξ) and whose gap is within the search distance of the nearest one, and each pair's
-energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at |ξ| <= 1 -
-BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights
+(concave) edge not even the gap: with one face per point the force jumps there, and Newton cycled
+without end on closed coils (period two, at the two deepest points, where the fiber's end corner
+dents the next turn). So a slave point pairs with every candidate face whose projection lies
+within BLEND of it (in ξ) and whose gap is within the search distance of the nearest one, and each
+pair's energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at |ξ| <= 1
+- BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights
 of a point's faces sum to one, and the energy w Σ_f ω_f Φ(g_f) is C² across edges and corners.
-Away from the edges (|ξ|, |η| <= 1 - BLEND) a single face carries the point as before. The
-force of a pair is ∂/∂x [w ω Φ(g)] = w (ω Φ'(g) ∇g + Φ(g) ∂ω/∂ξ* ∇ξ*), ∇ξ* from the
-projection's optimality condition; the tangent is the complex-step derivative of that force.
-The weights make a smoothed surface of the faceted one: where faces meet at an angle θ the
-blended gap differs from the nearest face's by about |g| θ, within BLEND of the edge.
+Away from the edges (|ξ|, |η| <= 1 - BLEND) a single face carries the point as before. The force
+of a pair is ∂/∂x [w ω Φ(g)] = w (ω Φ'(g) ∇g + Φ(g) ∂ω/∂ξ* ∇ξ*), ∇ξ* from the projection's
+optimality condition; the tangent is the complex-step derivative of that force. The weights make a
+smoothed surface of the faceted one: where faces meet at an angle θ the blended gap differs from
+the nearest face's by about |g| θ, within BLEND of the edge.
 
 Tri6 surfaces (tet meshes) are not blended: a slave point takes the closest master point whose
 ξ* lies on a face; only where none does, one within INSIDE_TOL outside a face (the convex

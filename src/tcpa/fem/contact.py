@@ -25,8 +25,8 @@ face to the next the gap is continuous but its gradient (the normal) is not, and
 without end on closed coils (period two, at the two deepest points, where the fiber's end corner
 dents the next turn). So a slave point pairs with every candidate face whose projection lies
 within BLEND of it (in ξ) and whose gap is within the search distance of the nearest one, and each
-pair's energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at |ξ| <= 1
-- BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights
+pair's energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoothstep from 1 at
+|ξ| <= 1 - BLEND to 0 at |ξ| >= 1 + BLEND, S(1 - t) + S(1 + t) = 1: on a regular grid of faces the weights
 of a point's faces sum to one, and the energy w Σ_f ω_f Φ(g_f) is C² across edges and corners.
 Away from the edges (|ξ|, |η| <= 1 - BLEND) a single face carries the point as before. The force
 of a pair is ∂/∂x [w ω Φ(g)] = w (ω Φ'(g) ∇g + Φ(g) ∂ω/∂ξ* ∇ξ*), ∇ξ* from the projection's

@@ -114,15 +114,14 @@ def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: fl
     n2 = len(xy)
     # nodes of the mid-layer sections: the corners (hex20: vertical mid-edge nodes), or the whole
     # section (hex27: also the side-face centres and the body centres)
-    corner_ids = np.arange(n2) if full else np.flatnonzero(is_corner)
-    corner_pos = -np.ones(n2, dtype=np.int64)
-    corner_pos[corner_ids] = np.arange(len(corner_ids))
-    nc = len(corner_ids)
+    mid_ids = np.arange(n2) if full else np.flatnonzero(is_corner)
+    mid_pos = -np.ones(n2, dtype=np.int64)
+    mid_pos[mid_ids] = np.arange(len(mid_ids))
     L = layers
     # node numbering: full section at every even layer (2l), mid-layer nodes at odd layers (2l+1)
-    per_pair = n2 + nc
+    per_pair = n2 + len(mid_ids)
     even = lambda l, k: l * per_pair + k  # noqa: E731
-    odd = lambda l, k: l * per_pair + n2 + corner_pos[k]  # noqa: E731
+    odd = lambda l, k: l * per_pair + n2 + mid_pos[k]  # noqa: E731
     n_nodes = L * per_pair + n2
     q = np.empty(n_nodes)
     s = np.empty((n_nodes, 2))
@@ -131,8 +130,8 @@ def swept_mesh(centerline, fiber_radius: float, partitions: int, core_radius: fl
         ids = even(l, np.arange(n2))
         q[ids], s[ids] = l * dq, xy
         if l < L:
-            ids = odd(l, corner_ids)
-            q[ids], s[ids] = (l + 0.5) * dq, xy[corner_ids]
+            ids = odd(l, mid_ids)
+            q[ids], s[ids] = (l + 0.5) * dq, xy[mid_ids]
     nodes = centerline.section_to_space(q, s[:, 0], s[:, 1])
 
     def sweep(el2d, n_corner):

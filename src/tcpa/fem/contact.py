@@ -53,7 +53,7 @@ QUAD8, TRI6, QUAD9 = 0, 1, 2
 # a projection counts as on a face up to this far outside it (in ξ): at the convex edges between
 # faces no slave point falls through the gap between the faces' normal cones
 INSIDE_TOL = 0.05
-# quad8 faces blend over ±BLEND (in ξ) about their edges (see the module docstring)
+# quadrilateral faces blend over ±BLEND (in ξ) about their edges (see the module docstring)
 BLEND = 0.2
 _FACES = {  # per element kind: faces as (corners..., mid-edge nodes...), VTK node order
     "hexahedron20": [(0, 1, 2, 3, 8, 9, 10, 11), (4, 5, 6, 7, 12, 13, 14, 15),
@@ -404,7 +404,7 @@ class ContactSurface:
     zeta: np.ndarray  #: (nq, 2) slave points on the reference face
     phi: np.ndarray  #: (nq, nfn) shape functions there
     weight: np.ndarray  #: (nf, nq) mm², reference area of each slave point
-    #: (nf, 4) bool: the face's sides ξ = -1, ξ = 1, η = -1, η = 1 (quad8) that no other face
+    #: (nf, 4) bool: the face's sides ξ = -1, ξ = 1, η = -1, η = 1 (quad8/9) that no other face
     #: shares (at the end caps): blending keeps the full weight up to them (all False for tri6)
     open_side: np.ndarray
 
@@ -491,7 +491,7 @@ class ContactResult:
     Ke: np.ndarray | None
     energy: float  #: N·mm
     gap: np.ndarray  #: (n_points,) mm, each slave point's gap (+inf where no master face is near;
-    #: quad8: the blend-weighted mean of its faces' gaps)
+    #: quad8/9: the blend-weighted mean of its faces' gaps)
     near_pairs: np.ndarray  #: (k, 2) (slave face, master face) with a gap below the search
     #: distance (only evaluated with the tangent: they are for the sparse pattern)
     pass_p: np.ndarray  #: (n_points,) MPa, one pass's pressure at each slave point, Σ_f ω_f p(g_f)

@@ -83,7 +83,6 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
         fl = np.zeros(nd)
         B = np.empty((6, nd))
         Bt = np.empty((6, nd))
-        CB = np.empty((6, nd))
         # B and w C B(t) of every point, stacked: the material tangent is one product Bsᵀ CBs
         nt = nq if want_tangent else 0
         Bs = np.empty((6 * nt, nd))
@@ -143,17 +142,14 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
                     _fill_b(Bt, Fe, G)
                 Bc = Bt if gradient_split else B  # the B that C multiplies
                 B0, B1, B2, B3, B4, B5 = Bc[0], Bc[1], Bc[2], Bc[3], Bc[4], Bc[5]
-                for m in range(6):  # CB = w C B(t), one pass along the DOF index per row
+                for m in range(6):  # this point's rows: B, and w C B(t) in one pass along the DOFs
                     c0, c1, c2 = w * Cq[m, 0], w * Cq[m, 1], w * Cq[m, 2]
                     c3, c4, c5 = w * Cq[m, 3], w * Cq[m, 4], w * Cq[m, 5]
-                    CBm = CB[m]
+                    Bm, CBm = Bs[6 * q + m], CBs[6 * q + m]
                     for j in range(nd):
+                        Bm[j] = B[m, j]
                         CBm[j] = (c0 * B0[j] + c1 * B1[j] + c2 * B2[j] + c3 * B3[j] + c4 * B4[j]
                                   + c5 * B5[j])
-                for m in range(6):
-                    for j in range(nd):
-                        Bs[6 * q + m, j] = B[m, j]
-                        CBs[6 * q + m, j] = CB[m, j]
                 for a in range(nen):  # geometric stiffness (∇N_a · S ∇N_b) I, upper (b >= a)
                     g0 = w * (G[a, 0] * S[0] + G[a, 1] * S[5] + G[a, 2] * S[4])
                     g1 = w * (G[a, 0] * S[5] + G[a, 1] * S[1] + G[a, 2] * S[3])

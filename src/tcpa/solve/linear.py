@@ -70,8 +70,9 @@ class LinearSolver:
             try:
                 from pypardiso import PyPardisoSolver
 
-                if "PYPARDISO_MKL_RT" not in os.environ and _mkl_rt() is not None:
-                    os.environ["PYPARDISO_MKL_RT"] = _mkl_rt()
+                mkl_rt = _mkl_rt()
+                if "PYPARDISO_MKL_RT" not in os.environ and mkl_rt is not None:
+                    os.environ["PYPARDISO_MKL_RT"] = mkl_rt
                 self._pardiso = PyPardisoSolver(mtype=-2)
             except (ImportError, OSError):
                 self.kind = "superlu"
@@ -97,8 +98,8 @@ class LinearSolver:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
             if not self._analysed:
                 # MKL's default iparm(8) = 2 refines every solve twice (three triangular solves),
-                # perturbed pivots or not; 0 refines only after perturbed pivots. solve() refines
-                # against the full matrix itself when the residual asks for it.
+                # perturbed pivots or not; 0 refines only after perturbed pivots. After those,
+                # solve() refines against the full matrix itself when the residual asks for it.
                 self._pardiso.iparm[7] = 0
             self._analysed = True
             self._data = given.data

@@ -26,6 +26,8 @@ temperature_step = 20.0
 load_increments = 1
 """
 
+COARSE_HEX27 = COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"')
+
 
 @pytest.mark.slow
 def test_run_writes_every_file_and_each_parses(tmp_path):
@@ -89,7 +91,7 @@ def test_temperature_outside_cte_data_is_a_warning_not_an_error(tmp_path):
 
 def test_export_inp_refuses_hex27_before_building(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
-    cfg.write_text(COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"'))
+    cfg.write_text(COARSE_HEX27)
     assert main(["export-inp", str(cfg), "-o", str(tmp_path / "m.inp")]) == 2
     err = capsys.readouterr().err
     assert "mesh.element = 'hex27'" in err and "CalculiX has no 27-node" in err
@@ -99,8 +101,7 @@ def test_export_inp_refuses_hex27_before_building(tmp_path, capsys):
 @pytest.mark.slow
 def test_hex27_run_writes_its_elements_to_xdmf(tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text(COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"')
-                   .replace("T_end = 60.0", "T_end = 43.0"))
+    cfg.write_text(COARSE_HEX27.replace("T_end = 60.0", "T_end = 43.0"))
     out = tmp_path / "out"
     assert main(["run", str(cfg), "-o", str(out), "-q"]) == 0
     s = json.load(open(out / "summary.json"))

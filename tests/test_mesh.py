@@ -7,19 +7,19 @@ import pytest
 
 from tcpa.fem.assembly import quadrature_block
 from tcpa.fem.elements import element_type, reference_nodes
-from tcpa.geometry import Helix, Straight
+from tcpa.geometry import Straight
 from tcpa.mesh import swept_mesh
 
 
 @pytest.fixture(scope="module")
-def helix27():
-    h = Helix(1.68, 2.0, 1, 0.25)
+def helix27(helix_mesh):
+    """conftest's helix_mesh in 27-node hexahedra and 18-node wedges."""
+    h, _ = helix_mesh
     return swept_mesh(h, 0.5, 2, 0.0, 8, 1, 3, "hex27")
 
 
-def test_hex27_mesh_has_the_hex20_mesh_nodes():
-    h = Helix(1.68, 2.0, 1, 0.25)
-    m20, m27 = swept_mesh(h, 0.5, 2, 0.0, 8, 1, 3), swept_mesh(h, 0.5, 2, 0.0, 8, 1, 3, "hex27")
+def test_hex27_mesh_has_the_hex20_mesh_nodes(helix_mesh, helix27):
+    (_, m20), m27 = helix_mesh, helix27
     assert [b.kind for b in m27.blocks] == ["wedge18", "hexahedron27"]
     for b20, b27 in zip(m20.blocks, m27.blocks):
         n = b20.connectivity.shape[1]

@@ -51,7 +51,8 @@ def main() -> None:
         C, E = model.material_arrays(80.0)
         P = model.load_vector(cfg.loading.load)
         state = State(np.zeros_like(model.mesh.nodes))
-        r, data, _ = st.assemble(state, C, E, P, True)  # compiles the kernels
+        a = st.assemble(state, C, E, P, True)  # compiles the kernels
+        r, data = a.residual, a.tangent
         ls = LinearSolver("pardiso")
         ls.factorize(st.upper_matrix(data), st.matrix(data))
         state = st.update(state, ls.solve(-r), 1.0)
@@ -62,7 +63,7 @@ def main() -> None:
             tr = best_of(args.repeat, lambda: st.assemble(state, C, E, P, False))
             print(f"  {threads} thread(s): residual + tangent {tk * 1e3:7.1f} ms ({n_el / tk:8.0f} "
                   f"elements/s), residual only {tr * 1e3:7.1f} ms ({n_el / tr:8.0f} elements/s)")
-        r, data, _ = st.assemble(state, C, E, P, True)
+        data = st.assemble(state, C, E, P, True).tangent
         tf = best_of(3, lambda: ls.factorize(st.upper_matrix(data), st.matrix(data)))
         ts = best_of(3, lambda: ls.solve(-r))
         print(f"  PARDISO re-factorisation {tf * 1e3:.1f} ms, solve {ts * 1e3:.1f} ms "

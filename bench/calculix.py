@@ -46,6 +46,16 @@ CCX_TIGHT = ("*CONTROLS, PARAMETERS=FIELD, FIELD=DISPLACEMENT\n1e-6, 1e-5, , , 0
              "*CONTROLS, PARAMETERS=TIME INCREMENTATION\n12, 24, 9, 50, 10, 4, , 10\n")
 
 
+class _EndPoint:
+    """Records the reference point's displacement at the end of each step."""
+
+    def __init__(self, ends: dict):
+        self.ends = ends
+
+    def on_increment(self, inc) -> None:
+        self.ends[inc.step] = inc.state.u_ref.copy()
+
+
 def run_tcpa(doc: dict):
     """(wall s, {step: u_ref at its end} or None where it failed, Newton iterations, config,
     model)."""
@@ -55,7 +65,7 @@ def run_tcpa(doc: dict):
     ends: dict[int, np.ndarray] = {}
     tm = Timings()
     try:
-        run_steps(model, lambda inc, s, p: ends.__setitem__(inc.step, s.u_ref.copy()), timings=tm)
+        run_steps(model, [_EndPoint(ends)], timings=tm)
     except StepFailure as exc:
         print(f"tcpa FAILED after {time.perf_counter() - t0:.1f} s: {exc}")
         ends = None

@@ -53,7 +53,12 @@ def _run(doc: dict, echo: bool = False):
     probe = st.contact or build_contact(cfg, model.mesh, model.centerline)
     out = []
 
-    def cb(inc, s, prev):
+    class Probe:
+        def on_increment(self, inc):
+            _record(inc)
+
+    def _record(inc):
+        s = inc.state
         cr = probe.evaluate(st.nodes + s.u, False)
         g = cr.gap[np.isfinite(cr.gap)]
         out.append((inc.step, inc.temperature, model.length_of(s), g.min() if len(g) else math.nan,
@@ -64,7 +69,7 @@ def _run(doc: dict, echo: bool = False):
                   f"[{time.perf_counter() - t0:.0f} s]", flush=True)
 
     try:
-        run_steps(model, cb)
+        run_steps(model, [Probe()])
         ok = True
     except Exception as exc:  # noqa: BLE001 - report how far it got
         print(f"  stopped: {exc}")

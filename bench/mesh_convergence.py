@@ -23,7 +23,7 @@ import tempfile
 import time
 
 from tcpa.config import Config, Loading, Mesh
-from tcpa.runner import run
+from tcpa.simulation import run
 
 # A family refined uniformly around and along the fiber (h ∝ 1/k: around = 4k, per_turn = 8k,
 # one element per annulus, whose 0.1 mm width quadratic elements resolve), then checks of the

@@ -35,7 +35,8 @@ def main() -> None:
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(80.0)
-    r, data, _ = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    r, data = a.residual, a.tangent
     full, upper = st.matrix(data), st.upper_matrix(data)
     b = -r
     print(f"matrix: {st.n_dofs} DOF, {full.nnz} nonzeros (upper {upper.nnz})")

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from tcpa.config import Config, Contact, Geometry, Loading, Mesh
-from tcpa.runner import run
+from tcpa.simulation import run
 
 sys.path.insert(0, str(Path(__file__).parent))
 from mesh_convergence import observed_order  # noqa: E402

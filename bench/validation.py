@@ -11,7 +11,7 @@ import sys
 import tempfile
 
 from tcpa.config import default_config, load_config
-from tcpa.runner import run
+from tcpa.simulation import run
 
 
 def main() -> None:
@@ -32,7 +32,7 @@ def main() -> None:
     print(f"per iteration: assembly {t['assembly'] / it:.3f} s, solve {t['linear_solve'] / it:.3f} s; "
           f"per factorisation {t['factorization'] / max(t['factorizations'], 1):.3f} s")
     print(f"peak RSS {s['peak_rss_mb']:.0f} MB")
-    iters = [r["newton_iterations"] for r in res.table]
+    iters = res.curve["newton_iterations"].tolist()
     print(f"Newton iterations per increment: {iters}")
     print(f"stroke at {cfg.loading.T_end:g} °C: {s['final']['stroke_percent']:.4f} %, "
           f"peak {s['peak_stroke_percent']:.4f} %")

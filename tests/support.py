@@ -24,3 +24,18 @@ def assemble_global(block, u, C, Eth, n_nodes, want_tangent=False, gradient_spli
 def blocks_of(mesh, integration="full"):
     return [quadrature_block(b.kind, b.connectivity, mesh.nodes, mesh.node_param, integration)
             for b in mesh.blocks]
+
+
+#: The coarse coil the system tests run: half a turn of the validation coil, 8 layers per turn
+#: (640 elements, 2 s a run); each test adds its loading (and anything else) on top.
+COARSE_COIL = {"geometry": {"turns": 0.5},
+               "mesh": {"around": 8, "per_turn": 8, "integration": "reduced"}}
+
+
+def coarse_toml(extra: str = "", **loading) -> str:
+    """The coarse coil as a TOML document, with the given [loading] keys and extra TOML text
+    (more tables) after it."""
+    import tomli_w
+
+    doc = {**COARSE_COIL, "loading": loading}
+    return tomli_w.dumps(doc) + ("\n" + extra if extra else "")

@@ -42,10 +42,11 @@ def _compare(doc, tmp_path, rtol=0.01):
     ccx = read_dat(tmp_path / "model.dat", nn + 1, nn + 2)
     ends = {}
 
-    def on_increment(inc, state, previous):
-        ends[inc.step] = (state.u_ref.copy(), state.psi.copy())
+    class EndPoint:
+        def on_increment(self, inc):
+            ends[inc.step] = (inc.state.u_ref.copy(), inc.state.psi.copy())
 
-    run_steps(model, on_increment)
+    run_steps(model, [EndPoint()])
     for step, t in ((1, 1.0), (2, 2.0)):
         u_c, rot_c = ccx[t]
         u_t, rot_t = ends[step]

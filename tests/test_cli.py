@@ -12,21 +12,12 @@ import pytest
 from tcpa.cli import main
 from tcpa.config import load_config
 from tcpa.results import CONTACT_COLUMNS, CURVE_COLUMNS
+from tests.support import coarse_toml
 
-COARSE = """
-[geometry]
-turns = 0.5
-[mesh]
-around = 8
-per_turn = 8
-integration = "reduced"
-[loading]
-T_end = 60.0
-temperature_step = 20.0
-load_increments = 1
-"""
+COARSE = coarse_toml(T_end=60.0, temperature_step=20.0, load_increments=1)
 
 COARSE_HEX27 = COARSE.replace('integration = "reduced"', 'integration = "full"\nelement = "hex27"')
+assert COARSE_HEX27 != COARSE
 
 
 @pytest.mark.slow

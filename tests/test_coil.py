@@ -4,7 +4,7 @@ heating (DESIGN §2, paper Fig. 'chirality')."""
 import pytest
 
 from tcpa.config import config_from_dict
-from tcpa.runner import run
+from tcpa.simulation import run
 
 SMALL = {
     "geometry": {"coil_diameter": 3.36, "fiber_diameter": 1.0, "pitch": 2.0, "turns": 1.0},
@@ -22,8 +22,8 @@ def test_free_actuation_sign_follows_chirality(tmp_path, chirality, sign):
     doc["twist"]["chirality"] = chirality
     res = run(config_from_dict(doc), tmp_path, progress=False)
     assert res.completed
-    strain = res.table[-1]["strain_initial"]
+    strain = res.curve["strain_initial"].iloc[-1]
     # a clear effect, not round-off: the coarse 1-turn coil moves by more than 0.5 %
     assert sign * strain > 5e-3, strain
     # free actuation: the loaded state is the undeformed one
-    assert res.table[0]["length"] == pytest.approx(res.summary["length_initial_mm"], abs=1e-9)
+    assert res.curve["length"].iloc[0] == pytest.approx(res.summary["length_initial_mm"], abs=1e-9)

@@ -22,9 +22,9 @@ def test_required_key_names_each_appear_once():
 
 
 def test_resolved_toml_reloads(tmp_path):
-    from tcpa.materials import resolved_config
+    from tcpa.config import resolve
 
-    cfg = resolved_config(Config())
+    cfg = resolve(Config())
     p = tmp_path / "c.toml"
     p.write_text(to_toml(cfg, comments=False))
     assert load_config(p) == cfg

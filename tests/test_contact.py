@@ -1,4 +1,4 @@
-"""Contact verification (issue 4), slow: Hertz line contact of two parallel fibers, and a heated
+"""Contact verification, slow: Hertz line contact of two parallel fibers, and a heated
 homochiral coil that closes up instead of passing through itself."""
 
 import csv
@@ -10,7 +10,7 @@ import pytest
 
 from tcpa.config import config_from_dict
 from tcpa.fem.model import build_contact, build_model
-from tcpa.runner import run
+from tcpa.simulation import run
 from tcpa.solve.stepping import run_steps
 from tcpa.verification import coil_compression, hertz_parallel_fibers
 
@@ -88,6 +88,6 @@ def test_heated_homochiral_coil_closes_instead_of_interpenetrating(tmp_path):
                             "loading": {**CLOSING["loading"], "T_end": 80.0}})
     model = build_model(off)
     probe = build_contact(off, model.mesh, model.centerline)
-    end = run_steps(model, lambda *a: None)
+    end = run_steps(model)
     gap = probe.evaluate(model.structure.nodes + end.u, False).gap
     assert gap[np.isfinite(gap)].min() < -0.05 * d

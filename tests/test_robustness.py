@@ -1,4 +1,4 @@
-"""Divergence, interruption and determinism (issue 7): converged increments are never lost."""
+"""Divergence, interruption and determinism: converged increments are never lost."""
 
 import csv
 import json
@@ -11,21 +11,9 @@ import time
 import pytest
 
 from tcpa.cli import main
+from tests.support import coarse_toml
 
-COARSE = """
-[geometry]
-turns = 0.5
-[mesh]
-around = 8
-per_turn = 8
-integration = "reduced"
-[loading]
-T_end = 83.0
-temperature_step = 10.0
-load_increments = 2
-[output]
-plot = false
-"""
+COARSE = coarse_toml("[output]\nplot = false\n", T_end=83.0, temperature_step=10.0, load_increments=2)
 
 
 def _curve(path):
@@ -42,8 +30,8 @@ def _write(tmp_path, text=COARSE, name="c.toml"):
 def test_divergence_exits_3_and_keeps_converged_increments(tmp_path, capsys):
     # free actuation: the load step converges at once; a two-iteration Newton budget cannot
     # follow the first heating increment, even halved
-    cfg = _write(tmp_path, COARSE.replace("load_increments = 2", "load_increments = 2\nload = 0.0")
-                 + "[solver]\nmax_iterations = 2\nmax_cutbacks = 1\n")
+    cfg = _write(tmp_path, coarse_toml("[output]\nplot = false\n[solver]\nmax_iterations = 2\nmax_cutbacks = 1\n",
+                                       T_end=83.0, temperature_step=10.0, load_increments=2, load=0.0))
     out = tmp_path / "out"
     code = main(["run", str(cfg), "-o", str(out), "-q"])
     err = capsys.readouterr().err
@@ -107,7 +95,8 @@ def test_sigterm_ends_cleanly_with_what_it_has(tmp_path):
 
 @pytest.mark.slow
 def test_same_config_same_numbers(tmp_path):
-    cfg = _write(tmp_path, COARSE.replace("T_end = 83.0", "T_end = 43.0"))
+    cfg = _write(tmp_path, coarse_toml("[output]\nplot = false\n", T_end=43.0, temperature_step=10.0,
+                                       load_increments=2))
     runs = []
     for name in ("a", "b"):
         assert main(["run", str(cfg), "-o", str(tmp_path / name), "-q"]) == 0

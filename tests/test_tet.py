@@ -6,7 +6,7 @@ import pytest
 from tcpa.config import config_from_dict
 from tcpa.geometry import Helix
 from tcpa.mesh import tet_mesh
-from tcpa.runner import run
+from tcpa.simulation import run
 
 
 def test_tet_mesh_conforms_to_annuli_and_ends():
@@ -35,5 +35,5 @@ def test_tet_and_swept_meshes_give_the_same_stroke(tmp_path):
                        ("tet", {"kind": "tet", "around": 12, "per_turn": 24, "per_annulus": 1})):
         doc = dict(base, mesh=mesh)
         res = run(config_from_dict(doc), tmp_path / kind, progress=False)
-        strokes[kind] = res.table[-1]["stroke_percent"]
+        strokes[kind] = res.curve["stroke_percent"].iloc[-1]
     assert abs(strokes["tet"] - strokes["swept"]) < 0.01 * abs(strokes["swept"]), strokes

@@ -76,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     for line in config_warnings(cfg):
         print(f"tcpa: warning: {line}", file=sys.stderr)
-    from .runner import ResumeError, run
+    from .results import ResumeError
+    from .simulation import run
     from .solve.stepping import StepFailure
 
     _sigterm_as_interrupt()

@@ -18,7 +18,6 @@ __all__ = [
     "Isotropic",
     "fiber_material",
     "core_material",
-    "check_material",
     "stiffness_from_compliance",
     "transversely_isotropic_compliance",
     "isotropic_compliance",
@@ -196,43 +195,3 @@ def core_material(cfg) -> Isotropic:
     c = cfg.core
     p = {k: (getattr(c, k) if getattr(c, k) is not None else v) for k, v in EPOXY.items()}
     return Isotropic(p["E"], p["nu"], p["alpha"])
-
-
-def check_material(cfg) -> None:
-    """Refuse elastic constants whose stiffness is not positive definite at some temperature
-    of the run (checked every 1 °C between T0 and T_end and at the glassy / rubbery limits)."""
-    from .config import ConfigError
-
-    fib = fiber_material(cfg)
-    lo, hi = sorted((cfg.loading.T0, cfg.loading.T_end))
-    temps = list(np.arange(lo, hi, 1.0)) + [hi, fib.E11.Tg - 1e3, fib.E11.Tg + 1e3]
-    for T in temps:
-        try:
-            fib.stiffness(float(T))
-        except ValueError as exc:
-            raise ConfigError("material", f"nu12={fib.nu12:g}, nu23={fib.nu23:g} at T={T:.0f} °C",
-                              f"elastic constants must give a positive-definite stiffness ({exc})") from None
-    if cfg.core.radius > 0:
-        try:
-            core_material(cfg).stiffness(cfg.loading.T0)
-        except ValueError as exc:
-            raise ConfigError("core", cfg.core, f"positive-definite stiffness required ({exc})") from None
-
-
-def resolved_config(cfg):
-    """The config with every optional material constant filled in with the value used (the
-    preset's, where the user gave none) and T_ref resolved: what summary.json and
-    config.resolved.toml record."""
-    import dataclasses
-
-    m = cfg.material
-    mat = dataclasses.replace(m, **{k: (getattr(m, k) if getattr(m, k) is not None else v)
-                                    for k, v in NYLON66.items()},
-                              T_ref=m.T_ref if m.T_ref is not None else cfg.loading.T0)
-    c = cfg.core
-    core = dataclasses.replace(c, **{k: (getattr(c, k) if getattr(c, k) is not None else v)
-                                     for k, v in EPOXY.items()})
-    fiber = cfg.fiber
-    if fiber.length is None:
-        fiber = dataclasses.replace(fiber, length=40.0 * cfg.geometry.fiber_radius)
-    return dataclasses.replace(cfg, material=mat, core=core, fiber=fiber)

@@ -5,13 +5,12 @@ classical open-coiled spring formula."""
 from __future__ import annotations
 
 import math
-import tempfile
 from dataclasses import dataclass
 
 from .analytic import layered_cylinder
 from .config import Config, config_from_dict
 from .materials import core_material, fiber_material
-from .runner import run
+from .simulation import simulate
 
 __all__ = ["FiberComparison", "fiber_vs_analytic", "SpringComparison", "spring_vs_formula",
            "open_coiled_spring_deflection"]
@@ -61,15 +60,14 @@ def fiber_vs_analytic(surface_angle: float, partitions: int = 5, sampling: str =
            "mesh": {"around": around, "integration": integration, "element": element},
            "output": {"xdmf": False, "plot": False}}
     cfg = config_from_dict(doc)
-    with tempfile.TemporaryDirectory() as d:
-        res = run(cfg, d, progress=False)
-    row = res.table[-1]
+    res = simulate(cfg, keep_fields=False)
+    row = res.curve.iloc[-1]
     ld, g = cfg.loading, cfg.geometry
     exact = layered_cylinder(fiber_material(cfg), core_material(cfg), T_end, ld.T0, thermal_strain,
                              ld.T0, g.fiber_radius, surface_angle, cfg.fiber_twist_sign, partitions,
                              sampling, cfg.core.radius, axial_force=load,
                              torque=None if end_rotation == "fixed" else 0.0)
-    return FiberComparison(cfg, row["axial_strain"], row["twist_rate"], row["torque"],
+    return FiberComparison(cfg, float(row["axial_strain"]), float(row["twist_rate"]), float(row["torque"]),
                            exact.axial_strain, exact.twist_rate, exact.torque,
                            res.summary["mesh"]["dof"], res.summary["timings_s"]["total"])
 
@@ -107,13 +105,12 @@ def spring_vs_formula(D: float, d: float, p: float, N: float, load: float = 1e-3
            "mesh": {"around": around, "per_turn": per_turn, "integration": integration},
            "output": {"xdmf": False, "plot": False}}
     cfg = config_from_dict(doc)
-    with tempfile.TemporaryDirectory() as tmp:
-        res = run(cfg, tmp, progress=False)
-    step1 = [r for r in res.table if r["step"] == 1][-1]
+    res = simulate(cfg, keep_fields=False)
+    step1 = res.curve[res.curve["step"] == 1].iloc[-1]
     fib = fiber_material(cfg)
     T0 = cfg.loading.T0
     formula = open_coiled_spring_deflection(load, D, d, p, N, fib.E11(T0), fib.G12(T0))
-    return SpringComparison(step1["length"] - cfg.geometry.length, formula, res.summary["mesh"]["dof"])
+    return SpringComparison(float(step1["length"]) - cfg.geometry.length, formula, res.summary["mesh"]["dof"])
 
 
 # ----------------------------------------------------------------------------- Hertz contact
@@ -169,6 +166,7 @@ def hertz_parallel_fibers(line_loads=(2.0, 4.0, 8.0), radius: float = 0.5, E: fl
 
     from .fem.assembly import State, Structure, quadrature_block
     from .fem.contact import Contact, outer_surface
+    from .fem.model import Equilibrium
     from .geometry import Straight
     from .materials import isotropic_compliance, stiffness_from_compliance
     from .mesh import ElementBlock, swept_mesh
@@ -208,7 +206,7 @@ def hertz_parallel_fibers(line_loads=(2.0, 4.0, 8.0), radius: float = 0.5, E: fl
     rows = []
     for P in line_loads:
         force = np.array([-P * slice_len, 0.0, 0.0])
-        state, status = newton(st, state, C, Eth, force, opts, solver, timings)
+        state, status = newton(Equilibrium(st, C, Eth, force), state, opts, solver, timings)
         if not status.converged:
             raise RuntimeError(f"Hertz case P = {P} N/mm did not converge: {status.message}")
         cr = st.contact_state(state)
@@ -239,7 +237,7 @@ class CompressionRow:
 
 def coil_compression(forces, pitch: float = 1.3, turns: float = 2.25, coil_diameter: float = 3.36,
                      fiber_diameter: float = 1.0, overrides: dict | None = None) -> list[CompressionRow]:
-    """A coil pushed together along its axis at T0 until its turns touch (issue 4): the guided
+    """A coil pushed together along its axis at T0 until its turns touch: the guided
     rigid end (only its z translation free) carries compressive forces `forces` (N, increasing),
     each solved from the last, with the increment halved when Newton fails.
 
@@ -250,7 +248,7 @@ def coil_compression(forces, pitch: float = 1.3, turns: float = 2.25, coil_diame
     import numpy as np
 
     from .fem.assembly import State
-    from .fem.model import build_model
+    from .fem.model import Equilibrium, build_model
     from .solve.linear import LinearSolver
     from .solve.newton import Timings, newton
 
@@ -268,7 +266,8 @@ def coil_compression(forces, pitch: float = 1.3, turns: float = 2.25, coil_diame
         while done < target - 1e-12:
             P = min(done + step, target)
             # compression: the reference force points up (+z), against the load direction
-            new, status = newton(st, state, C, E, model.load_vector(-P), cfg.solver, solver, timings)
+            problem = Equilibrium(st, C, E, model.load_vector(-P))
+            new, status = newton(problem, state, cfg.solver, solver, timings)
             if status.converged:
                 state, done = new, P
             else:

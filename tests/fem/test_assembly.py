@@ -6,6 +6,7 @@ import pytest
 
 from tcpa.config import Config, Solver
 from tcpa.fem.assembly import State, Structure, left_jacobian, rotation_matrix, rotation_vector
+from tcpa.fem.model import Equilibrium
 from tcpa.solve.linear import LinearSolver
 from tcpa.solve.newton import Timings, newton
 
@@ -44,8 +45,7 @@ def test_reduced_tangent_matches_central_differences(helix_mesh):
     st.psi[:2] = [0.2, -0.15]  # a finite end rotation
     S.apply_reference(st)
     f = np.array([0.0, 0.0, -0.1])
-    r, data, _ = S.assemble(st, C, E, f)
-    K = S.matrix(data)
+    K = S.matrix(S.assemble(st, C, E, f).tangent)
     assert abs(K - K.T).max() < 1e-9 * abs(K).max()
     for part in ("free", "translation", "rotation"):
         v = np.zeros(S.n_dofs)
@@ -56,8 +56,8 @@ def test_reduced_tangent_matches_central_differences(helix_mesh):
         else:
             v[S.rp + 3: S.rp + 5] = rng.normal(size=2)
         h = 1e-6
-        rp_, _, _ = S.assemble(S.update(st, v, h), C, E, f, False)
-        rm_, _, _ = S.assemble(S.update(st, v, -h), C, E, f, False)
+        rp_ = S.assemble(S.update(st, v, h), C, E, f, False).residual
+        rm_ = S.assemble(S.update(st, v, -h), C, E, f, False).residual
         fd = (rp_ - rm_) / (2 * h)
         assert np.linalg.norm(fd - K @ v) < 1e-6 * np.linalg.norm(fd), part
 
@@ -70,7 +70,7 @@ def test_rigid_end_with_finite_rotation_moves_body_rigidly(straight_mesh):
     st = State(np.zeros_like(mesh.nodes), np.array([0.1, 0.2, -0.3]), np.array([0.4, -0.3, 0.6]))
     S.apply_reference(st)
     opts = Solver(max_iterations=30)
-    new, status = newton(S, st, C, E, np.zeros(3), opts, LinearSolver("pardiso"), Timings())
+    new, status = newton(Equilibrium(S, C, E, np.zeros(3)), st, opts, LinearSolver("pardiso"), Timings())
     assert status.converged
     R = rotation_matrix(st.psi)
     exact = st.u_ref + (mesh.nodes - S.reference_point) @ R.T - (mesh.nodes - S.reference_point)

@@ -17,7 +17,8 @@ def tangent():
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(80.0)
-    r, data, _ = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    r, data = a.residual, a.tangent
     return st.upper_matrix(data), st.matrix(data), -r
 
 
@@ -84,7 +85,8 @@ def test_a_dropped_solver_frees_its_factors():
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(80.0)
-    r, data, _ = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    r, data = a.residual, a.tangent
     upper, full = st.upper_matrix(data), st.matrix(data)
 
     def cycle():

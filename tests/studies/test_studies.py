@@ -1,4 +1,4 @@
-"""Studies (issue 6): shipped study files validate, bad ones fail with the field named, and a
+"""Studies: shipped study files validate, bad ones fail with the field named, and a
 coarse two-variant study runs in parallel, reports, and resumes after kill -9 without
 recomputing its finished variant."""
 
@@ -15,28 +15,22 @@ from tcpa.cli import main
 from tcpa.config import ConfigError
 from tcpa.studies import STUDIES, load_study, run_study, run_variant
 from tcpa.studies.report import check_claims, contraction_at, first_contact, write_outputs
+from tests.support import COARSE_COIL
 
-COARSE = """
-[study]
-name = "mini"
-title = "two coarse chirality variants"
-claims = "chirality"
-y = "strain_initial"
+def _coarse(T_end: float, T_end_long: float, *extra_variants: dict) -> str:
+    """A two-variant chirality study of the coarse coil (heterochiral heated to T_end_long in
+    finer steps), with any extra variants."""
+    import tomli_w
 
-[base]
-geometry = {{ turns = 0.5 }}
-mesh = {{ per_turn = 8 }}
-loading = {{ load = 0.0, T_end = {T_end}, temperature_step = 10.0, load_increments = 1 }}
-
-[[variant]]
-name = "homochiral"
-twist = {{ chirality = "homochiral" }}
-
-[[variant]]
-name = "heterochiral"
-twist = {{ chirality = "heterochiral" }}
-loading = {{ T_end = {T_end_long}, temperature_step = 2.0 }}
-"""
+    return tomli_w.dumps({
+        "study": {"name": "mini", "title": "two coarse chirality variants", "claims": "chirality",
+                  "y": "strain_initial"},
+        "base": {**COARSE_COIL, "loading": {"load": 0.0, "T_end": T_end, "temperature_step": 10.0,
+                                            "load_increments": 1}},
+        "variant": [{"name": "homochiral", "twist": {"chirality": "homochiral"}},
+                    {"name": "heterochiral", "twist": {"chirality": "heterochiral"},
+                     "loading": {"T_end": T_end_long, "temperature_step": 2.0}},
+                    *extra_variants]})
 
 
 @pytest.mark.parametrize("name", STUDIES)
@@ -110,7 +104,7 @@ def test_report_compares_again_before_the_coils_close(tmp_path):
 @pytest.mark.slow
 def test_two_variant_study_runs_in_parallel_and_reports(tmp_path):
     p = tmp_path / "mini.toml"
-    p.write_text(COARSE.format(T_end=43.0, T_end_long=43.0))
+    p.write_text(_coarse(43.0, 43.0))
     res = run_study(load_study(str(p)), tmp_path / "out", workers=2, log=lambda m: None)
     assert {r["status"] for r in res.values()} == {"done"}
     root = tmp_path / "out" / "mini"
@@ -141,11 +135,7 @@ def test_variants_of_the_same_config_run_once(tmp_path):
     # 'twin' differs from 'homochiral' only in spelling out the default chirality: same resolved
     # config, so it is copied from it, not computed again
     p = tmp_path / "mini.toml"
-    text = COARSE.format(T_end=33.0, T_end_long=33.0) + """
-[[variant]]
-name = "twin"
-twist = {{ chirality = "homochiral", partitions = 5 }}
-""".replace("{{", "{").replace("}}", "}")
+    text = _coarse(33.0, 33.0, {"name": "twin", "twist": {"chirality": "homochiral", "partitions": 5}})
     p.write_text(text)
     lines = []
     res = run_study(load_study(str(p)), tmp_path / "out", workers=2, log=lines.append)
@@ -160,7 +150,7 @@ twist = {{ chirality = "homochiral", partitions = 5 }}
 @pytest.mark.slow
 def test_killed_study_resumes_without_recomputing_the_finished_variant(tmp_path):
     p = tmp_path / "mini.toml"
-    p.write_text(COARSE.format(T_end=33.0, T_end_long=200.0))
+    p.write_text(_coarse(33.0, 200.0))
     root = tmp_path / "out" / "mini"
     cmd = [sys.executable, "-m", "tcpa.cli", "study", str(p), "-o", str(tmp_path / "out"), "--workers", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)

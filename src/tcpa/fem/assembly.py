@@ -18,8 +18,8 @@ import scipy.sparse as sp
 from .elements import element_type, quadrature
 from .kernel import element_forces, free_pair_positions, scatter
 
-__all__ = ["QuadratureBlock", "quadrature_block", "Structure", "State", "rotation_matrix",
-           "rotation_vector"]
+__all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State",
+           "rotation_matrix", "rotation_vector"]
 
 
 @dataclass
@@ -107,6 +107,18 @@ class State:
 
     def copy(self) -> "State":
         return State(self.u.copy(), self.u_ref.copy(), self.psi.copy())
+
+
+@dataclass(frozen=True)
+class Assembled:
+    """What one assembly of the reduced system gives back."""
+
+    residual: np.ndarray  #: (n_dofs,) N and N·mm, f_int - f_ext with the held DOFs' rows zeroed
+    tangent: np.ndarray | None  #: nonzeros of the reduced tangent, aligned with Structure.indices
+    energy: float  #: N·mm, strain + contact energy minus the load's work
+    reaction: np.ndarray  #: (6,) N, N·mm: the reference point's residual before the held rows are
+    #: zeroed, i.e. at held DOFs the support's force / moment
+    gap: float  #: mm, smallest contact gap of the state (+inf without contact or none near)
 
 
 class Structure:
@@ -292,18 +304,17 @@ class Structure:
 
     # --------------------------------------------------------------------- assembly
     def assemble(self, state: State, C: list[np.ndarray], Eth: list[np.ndarray],
-                 ref_force: np.ndarray, want_tangent: bool = True):
+                 ref_force: np.ndarray, want_tangent: bool = True) -> Assembled:
         """Reduced residual r = f_int - f_ext (N, N·mm) and, if asked, the tangent data
-        (aligned with self.indices). ref_force: (3,) N, external force at the reference point.
-        Returns (r, data or None, strain energy); sets self.min_gap (mm, the smallest contact gap
-        of the state, +inf without contact or with no faces near)."""
+        (aligned with self.indices), at the global-frame stiffness C and thermal Green strain
+        Eth per block; ref_force: (3,) N, external force at the reference point."""
         a, T = self.slave_map(state)
         cr = None
-        self.min_gap = np.inf
+        min_gap = np.inf
         if self.contact is not None:
             cr = self.contact.evaluate(self.nodes + state.u, want_tangent)
             finite = cr.gap[np.isfinite(cr.gap)]
-            self.min_gap = float(finite.min()) if len(finite) else np.inf
+            min_gap = float(finite.min()) if len(finite) else np.inf
             if want_tangent and len(cr.near_pairs):
                 self._ensure_contact_pattern(cr.near_pairs)
         r = np.zeros(self.n_dofs)
@@ -338,10 +349,10 @@ class Structure:
             data[self.diag_pos[self.fixed_ref]] = 1.0
             data[self.held_pos] = 0.0
             data[self.held_diag] = 1.0
-        self.reaction = r[self.rp: self.rp + 6].copy()  # at held DOFs: the support's force / moment
+        reaction = r[self.rp: self.rp + 6].copy()  # at held DOFs: the support's force / moment
         r[self.rp + np.flatnonzero(self.fixed_ref)] = 0.0
         r[self._held] = 0.0
-        return r, (data if want_tangent else None), energy
+        return Assembled(r, data if want_tangent else None, energy, reaction, min_gap)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no

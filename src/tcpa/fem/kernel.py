@@ -5,9 +5,9 @@ Law at each quadrature point (DESIGN §4): F = I + ∂u/∂X, E = (FᵀF - I)/2,
 S = C : (E - E_th) with C (MPa) and E_th already rotated to the global frame (Voigt order
 11, 22, 33, 23, 13, 12, engineering shears). Internal force f_a = ∫ B_aᵀ S dV (N);
 tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm). The material part of an element's
-tangent is one BLAS product Bsᵀ CBs of the B and w C B rows of all its points stacked (session 6:
-2.7× faster at one thread than the upper-triangle loops it replaced); the geometric part is summed
-per node pair over the points and added once.
+tangent is one BLAS product Bsᵀ CBs of the B and w C B rows of all its points stacked (2.7×
+faster at one thread than upper-triangle loops, docs/verification.md); the geometric part is
+summed per node pair over the points and added once.
 
 With gradient_split (CalculiX 2.20's thermal kinematics, for like-for-like comparisons only) the
 thermal strain tensor ε (Eth holds it, engineering shears) is subtracted from the displacement
@@ -15,7 +15,7 @@ gradient instead: E_e = ((F - ε)ᵀ(F - ε) - I)/2, S = C : E_e, still f_a = �
 is neither objective nor derived from a potential: the kernel returns its exact, unsymmetric
 tangent B(F)ᵀ C B(F - ε) + (∇N_a · S ∇N_b) I (solved with an unsymmetric factorisation) and a NaN
 energy (the line search falls back to the residual norm). Its symmetric part alone made Newton
-converge linearly and stall on a five-turn coil near 103 °C (session 6).
+converge linearly and stall on a five-turn coil near 103 °C.
 """
 
 from __future__ import annotations

@@ -1,11 +1,15 @@
-"""The discrete TCPA model built from a Config: mesh, quadrature, material frames, material laws
-and constraints (top face clamped, bottom face rigid and tied to a reference point)."""
+"""The discrete models built from a Config: mesh, quadrature, material frames, material laws and
+constraints, behind one interface (`SolidModel`) with one kind per `model.kind`: the coil (top
+face clamped, bottom face rigid and tied to a reference point) and the straight twisted fiber.
+For a load and a temperature a model builds the `Equilibrium` problem that Newton solves."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 
@@ -14,10 +18,11 @@ from ..geometry import Helix, Straight
 from ..materials import core_material, fiber_material
 from ..mesh import FiberMesh, swept_mesh, tet_mesh
 from ..orientation import Frames, material_frames, rotate_stiffness, rotate_strain, stress_rotation
-from .assembly import QuadratureBlock, Structure, quadrature_block
+from .assembly import Assembled, QuadratureBlock, State, Structure, quadrature_block
 from .contact import Contact, outer_surface
 
-__all__ = ["CoilModel", "build_contact", "build_model", "green_thermal_strain"]
+__all__ = ["CoilModel", "Equilibrium", "FiberModel", "MODEL_KINDS", "SolidModel", "build_contact",
+           "build_model", "green_thermal_strain"]
 
 
 def green_thermal_strain(eps: np.ndarray, measure: str = "stretch") -> np.ndarray:
@@ -27,8 +32,43 @@ def green_thermal_strain(eps: np.ndarray, measure: str = "stretch") -> np.ndarra
     return eps + 0.5 * eps**2 if measure == "stretch" else eps
 
 
+@dataclass(frozen=True)
+class Equilibrium:
+    """Static equilibrium of a structure at one load and temperature: the problem Newton solves
+    (`tcpa.solve.problem.Problem`). C, Eth: per block, the global-frame stiffness (MPa) and
+    thermal Green strain at the temperature; ref_force: (3,) N at the reference point."""
+
+    structure: Structure
+    C: list[np.ndarray]
+    Eth: list[np.ndarray]
+    ref_force: np.ndarray
+
+    @property
+    def max_penetration(self) -> float:
+        """mm a Newton step may push contact surfaces through each other (+inf: no contact)."""
+        contact = self.structure.contact
+        return contact.step_limit if contact is not None else np.inf
+
+    def evaluate(self, state: State, want_tangent: bool) -> Assembled:
+        return self.structure.assemble(state, self.C, self.Eth, self.ref_force, want_tangent)
+
+    def update(self, state: State, du: np.ndarray, step: float) -> State:
+        return self.structure.update(state, du, step)
+
+    def matrices(self, tangent: np.ndarray):
+        st = self.structure
+        return (st.upper_matrix(tangent) if st.symmetric else None), st.matrix(tangent)
+
+
 @dataclass
-class CoilModel:
+class SolidModel:
+    """What every model kind shares: the meshed solid with its material frames and laws, the
+    constraints, and the measures recorded per increment. A kind adds how it is built
+    (`build`), its unloaded length and the curve columns of its own (`measures`)."""
+
+    kind: ClassVar[str]
+    clamped_group: ClassVar[str]  #: the mesh's node group held fixed
+    rigid_group: ClassVar[str]  #: the node group tied to the reference point
     config: Config
     centerline: Helix | Straight
     mesh: FiberMesh
@@ -41,9 +81,29 @@ class CoilModel:
     mesh_seconds: float
     load_direction: float  #: ±1: the load acts along load_direction · e_z at the reference point
 
+    @classmethod
+    def build(cls, cfg: Config) -> "SolidModel":
+        raise NotImplementedError
+
     @property
-    def kind(self) -> str:
-        return self.config.model.kind
+    def curve_columns(self) -> tuple[str, ...]:
+        """The names of the columns `measures` gives, in the curve's order."""
+        return ()
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        """The names of the nodal fields `measures` gives."""
+        return ()
+
+    @property
+    def length(self) -> float:
+        """mm, the unloaded length between the end faces' centres."""
+        raise NotImplementedError
+
+    def measures(self, state: State, evaluation: Assembled) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+        """The kind's own curve columns at a converged state (evaluation: its assembly), and its
+        extra nodal fields for the field files."""
+        return {}, {}
 
     def load_vector(self, P: float) -> np.ndarray:
         """N, the reference point's external force for a load P."""
@@ -53,44 +113,50 @@ class CoilModel:
         """mm, distance between the end faces' centres along z: L0 + (±) u_z(reference point)."""
         return self.length + self.load_direction * float(state.u_ref[2])
 
-    @cached_property
-    def sections(self) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray]]:
-        """Straight fiber: the two node layers nearest z = L/4 and 3L/4, as (z, node indices)."""
-        z = self.mesh.node_param
-        L = self.centerline.param_end
-        out = []
-        for target in (0.25 * L, 0.75 * L):
-            zl = z[np.argmin(np.abs(z - target))]
-            out.append((float(zl), np.flatnonzero(np.abs(z - zl) < 1e-9 * L)))
-        return out[0], out[1]
-
-    def fiber_measures(self, state) -> tuple[float, float]:
-        """Straight fiber: (axial strain, twist rate in rad/mm) between the two sections: the
-        change of the sections' mean axial displacement and mean rotation about z per length."""
-        (z1, n1), (z2, n2) = self.sections
-
-        def section(nodes):
-            X = self.mesh.nodes[nodes]
-            x = X + state.u[nodes]
-            far = np.hypot(X[:, 0], X[:, 1]) > 1e-9
-            ang = np.arctan2(X[far, 0] * x[far, 1] - X[far, 1] * x[far, 0],
-                             X[far, 0] * x[far, 0] + X[far, 1] * x[far, 1])
-            return state.u[nodes, 2].mean(), ang.mean()
-
-        w1, p1 = section(n1)
-        w2, p2 = section(n2)
-        return (w2 - w1) / (z2 - z1), (p2 - p1) / (z2 - z1)
+    def rotation_deg(self, state) -> float:
+        """degrees, the reference point's rotation about z."""
+        return float(np.degrees(state.psi[2]))
 
     @property
     def reference_point(self) -> np.ndarray:
         return self.structure.reference_point
 
-    @property
-    def length(self) -> float:
-        """mm, unloaded length: N p for the coil, the fiber's length for the straight fiber."""
-        if isinstance(self.centerline, Straight):
-            return self.centerline.length
-        return self.config.geometry.length
+    def initial_state(self) -> State:
+        return State(np.zeros_like(self.mesh.nodes))
+
+    def problem(self, T: float, P: float) -> Equilibrium:
+        """The equilibrium problem at the uniform temperature T (°C) under the load P (N)."""
+        C, E = self.material_arrays(T)
+        return Equilibrium(self.structure, C, E, self.load_vector(P))
+
+    def extrapolate(self, state: State, previous: State, factor: float) -> State:
+        """state + factor (state - previous): a first guess for the next increment (u, u_ref and
+        the rotation vector ψ are all additive coordinates)."""
+        guess = State(state.u + factor * (state.u - previous.u),
+                      state.u_ref + factor * (state.u_ref - previous.u_ref),
+                      state.psi + factor * (state.psi - previous.psi))
+        guess.psi[self.structure.fixed_ref[3:]] = 0.0
+        self.structure.apply_reference(guess)
+        return guess
+
+    def min_gap(self, state: State) -> float:
+        """mm, the smallest contact gap of a state (+inf without contact or none near)."""
+        cr = self.structure.contact_state(state)
+        if cr is None:
+            return np.inf
+        finite = cr.gap[np.isfinite(cr.gap)]
+        return float(finite.min()) if len(finite) else np.inf
+
+    def touching(self, state: State) -> bool:
+        """Whether any contact point of the state carries force (gap below the smoothing δ)."""
+        c = self.structure.contact
+        return c is not None and self.min_gap(state) < c.smoothing
+
+    def penetrates(self, state: State) -> bool:
+        """Whether the state pushes contact surfaces deeper into each other than one Newton step
+        may."""
+        c = self.structure.contact
+        return c is not None and self.min_gap(state) < -c.step_limit
 
     def material_arrays(self, T: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Global-frame stiffness C (ne, nq, 6, 6) and thermal Green strain (ne, nq, 6) per block
@@ -122,43 +188,152 @@ class CoilModel:
         return out
 
 
-def build_contact(cfg: Config, mesh, centerline) -> Contact:
-    """The coil's self-contact (DESIGN §5) with the config's penalty, exclusion and search rules."""
-    c, d = cfg.contact, cfg.geometry.fiber_diameter
-    ends = np.concatenate([mesh.node_groups["top"], mesh.node_groups["bottom"]])
-    surface = outer_surface(mesh.nodes, mesh.blocks, ends, mesh.node_param * centerline.speed)
-    penalty = c.penalty
-    if penalty is None:
-        S = fiber_material(cfg).compliance(cfg.loading.T0)
-        e_min = 1.0 / float(np.max(np.diag(S)[:3]))
-        h = float(np.median(np.sqrt(surface.weight.sum(axis=1))))
-        penalty = c.penalty_factor * e_min / h
-    return Contact(surface, penalty, c.exclusion if c.exclusion is not None else 3.0 * d,
-                   c.search if c.search is not None else 0.25 * d,
-                   c.smoothing if c.smoothing is not None else 1e-3 * d, step_limit=0.01 * d)
 
 
-def build_model(cfg: Config) -> CoilModel:
-    """The coil (clamped top, rigid loaded bottom) or, for model.kind = 'fiber', the straight
-    fiber along +z (clamped bottom, rigid top with its reference point on the axis, pulled along
-    +z, rotation about z free or held)."""
-    g, tw, ms = cfg.geometry, cfg.twist, cfg.mesh
-    t0 = time.perf_counter()
-    fiber_kind = cfg.model.kind == "fiber"
-    if fiber_kind:
-        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
-        centerline = Straight(length)
-        layers = cfg.fiber.layers
-    else:
+@dataclass
+class CoilModel(SolidModel):
+    """The TCPA: a helical fiber, top face clamped, bottom face rigid and loaded along -z, with
+    self-contact between its turns when enabled (contact columns in the curve)."""
+
+    kind: ClassVar[str] = "coil"
+    clamped_group: ClassVar[str] = "top"
+    rigid_group: ClassVar[str] = "bottom"
+
+    @property
+    def length(self) -> float:
+        """mm, unloaded length N p."""
+        return self.config.geometry.length
+
+    @classmethod
+    def build(cls, cfg: Config) -> "CoilModel":
+        g, ms = cfg.geometry, cfg.mesh
+        t0 = time.perf_counter()
         centerline = Helix(g.coil_radius, g.pitch, g.sign, g.turns)
         layers = max(1, int(np.ceil(ms.per_turn * g.turns - 1e-9)))
-    if ms.kind == "tet":
-        mesh = tet_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
-                        ms.per_annulus, ms.per_turn)
-    else:
-        mesh = swept_mesh(centerline, g.fiber_radius, tw.partitions, cfg.core.radius, ms.around,
-                          ms.per_annulus, layers, ms.element)
-    mesh_seconds = time.perf_counter() - t0
+        if ms.kind == "tet":
+            mesh = tet_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
+                            ms.per_annulus, ms.per_turn)
+        else:
+            mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius,
+                              ms.around, ms.per_annulus, layers, ms.element)
+        mesh_seconds = time.perf_counter() - t0
+        blocks, frames, cores = _quadrature(cfg, centerline, mesh)
+        fixed = np.zeros(6, dtype=bool)
+        if cfg.loading.end == "paper":
+            fixed[5] = True  # rotation about the coil axis
+        else:
+            fixed[[0, 1, 3, 4, 5]] = True  # linear guide: only u_z free
+        contact = build_contact(cfg, mesh, centerline) if cfg.contact.enabled else None
+        structure = Structure(mesh.nodes, blocks, mesh.node_groups[cls.clamped_group],
+                              mesh.node_groups[cls.rigid_group], centerline.point(0.0), fixed,
+                              cfg.material.thermal_measure == "gradient", contact)
+        return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
+                   core_material(cfg), mesh_seconds, -1.0)
+
+    @property
+    def curve_columns(self) -> tuple[str, ...]:
+        """N, -, mm: total contact force, points in contact, smallest gap (contact enabled)."""
+        return ("contact_force", "contact_points", "min_gap") if self.structure.contact else ()
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        """mm, MPa: the contact gap and pressure at the surface nodes (contact enabled)."""
+        return ("contact_gap", "contact_pressure") if self.structure.contact else ()
+
+    def measures(self, state: State, evaluation: Assembled):
+        """Contact columns (total force N, points in contact, smallest gap mm) and the nodal gap
+        and pressure fields, when contact is enabled."""
+        contact = self.structure.contact
+        if contact is None:
+            return {}, {}
+        cs = self.structure.contact_state(state)
+        near = cs.gap[np.isfinite(cs.gap)]
+        columns = dict(contact_force=contact.total_force(cs), contact_points=float((cs.gap < 0).sum()),
+                       min_gap=float(near.min()) if len(near) else math.nan)
+        gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
+        return columns, {"contact_gap": gap_n, "contact_pressure": p_n}
+
+
+@dataclass
+class FiberModel(SolidModel):
+    """The straight twisted precursor fiber along +z: bottom clamped, top rigid with its
+    reference point on the axis, pulled along +z, its rotation about z free or held
+    (DESIGN §7). Curve columns: twist rate, axial strain, torque."""
+
+    kind: ClassVar[str] = "fiber"
+    clamped_group: ClassVar[str] = "bottom"
+    rigid_group: ClassVar[str] = "top"
+
+    @property
+    def length(self) -> float:
+        """mm, the fiber's length."""
+        return self.centerline.length
+
+    @classmethod
+    def build(cls, cfg: Config) -> "FiberModel":
+        g, ms = cfg.geometry, cfg.mesh
+        t0 = time.perf_counter()
+        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
+        centerline = Straight(length)
+        mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
+                          ms.per_annulus, cfg.fiber.layers, ms.element)
+        mesh_seconds = time.perf_counter() - t0
+        blocks, frames, cores = _quadrature(cfg, centerline, mesh)
+        fixed = np.zeros(6, dtype=bool)
+        fixed[[0, 1, 3, 4]] = True  # by symmetry; u_z and (if free) the rotation about z remain
+        fixed[5] = cfg.fiber.end_rotation == "fixed"
+        structure = Structure(mesh.nodes, blocks, mesh.node_groups[cls.clamped_group],
+                              mesh.node_groups[cls.rigid_group], centerline.point(length), fixed,
+                              cfg.material.thermal_measure == "gradient")  # no self-contact
+        return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
+                   core_material(cfg), mesh_seconds, 1.0)
+
+    @cached_property
+    def sections(self) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray]]:
+        """The two node layers nearest z = L/4 and 3L/4, as (z, node indices)."""
+        z = self.mesh.node_param
+        L = self.centerline.param_end
+        out = []
+        for target in (0.25 * L, 0.75 * L):
+            zl = z[np.argmin(np.abs(z - target))]
+            out.append((float(zl), np.flatnonzero(np.abs(z - zl) < 1e-9 * L)))
+        return out[0], out[1]
+
+    def fiber_measures(self, state) -> tuple[float, float]:
+        """(axial strain, twist rate in rad/mm) between the two sections: the change of the
+        sections' mean axial displacement and mean rotation about z per length."""
+        (z1, n1), (z2, n2) = self.sections
+
+        def section(nodes):
+            X = self.mesh.nodes[nodes]
+            x = X + state.u[nodes]
+            far = np.hypot(X[:, 0], X[:, 1]) > 1e-9
+            ang = np.arctan2(X[far, 0] * x[far, 1] - X[far, 1] * x[far, 0],
+                             X[far, 0] * x[far, 0] + X[far, 1] * x[far, 1])
+            return state.u[nodes, 2].mean(), ang.mean()
+
+        w1, p1 = section(n1)
+        w2, p2 = section(n2)
+        return (w2 - w1) / (z2 - z1), (p2 - p1) / (z2 - z1)
+
+    @property
+    def curve_columns(self) -> tuple[str, ...]:
+        """rad/mm, -, N·mm: twist rate, axial strain, torque between the measuring sections."""
+        return ("twist_rate", "axial_strain", "torque")
+
+    def measures(self, state: State, evaluation: Assembled):
+        """Twist rate (rad/mm), axial strain and the torque about z (N·mm) the support applies."""
+        eps, kappa = self.fiber_measures(state)
+        return dict(twist_rate=kappa, axial_strain=eps, torque=float(evaluation.reaction[5])), {}
+
+
+MODEL_KINDS: dict[str, type[SolidModel]] = {"coil": CoilModel, "fiber": FiberModel}
+
+
+def _quadrature(cfg: Config, centerline, mesh: FiberMesh):
+    """Per element block: the quadrature data, the material frames at its points and the core
+    flags."""
+    g, tw, ms = cfg.geometry, cfg.twist, cfg.mesh
     blocks, frames, cores = [], [], []
     s = cfg.fiber_twist_sign
     for eb in mesh.blocks:
@@ -175,22 +350,25 @@ def build_model(cfg: Config) -> CoilModel:
         blocks.append(qb)
         frames.append(fr)
         cores.append(np.repeat(eb.core, nq))
-    fixed = np.zeros(6, dtype=bool)
-    split = cfg.material.thermal_measure == "gradient"
-    contact = None if fiber_kind or not cfg.contact.enabled else build_contact(cfg, mesh, centerline)
-    if fiber_kind:
-        fixed[[0, 1, 3, 4]] = True  # by symmetry; u_z and (if free) the rotation about z remain
-        fixed[5] = cfg.fiber.end_rotation == "fixed"
-        structure = Structure(mesh.nodes, blocks, mesh.node_groups["bottom"], mesh.node_groups["top"],
-                              centerline.point(length), fixed, split)  # no self-contact
-        direction = 1.0
-    else:
-        if cfg.loading.end == "paper":
-            fixed[5] = True  # rotation about the coil axis
-        else:
-            fixed[[0, 1, 3, 4, 5]] = True  # linear guide: only u_z free
-        structure = Structure(mesh.nodes, blocks, mesh.node_groups["top"], mesh.node_groups["bottom"],
-                              centerline.point(0.0), fixed, split, contact)
-        direction = -1.0
-    return CoilModel(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
-                     core_material(cfg), mesh_seconds, direction)
+    return blocks, frames, cores
+
+
+def build_contact(cfg: Config, mesh, centerline) -> Contact:
+    """The coil's self-contact (DESIGN §5) with the config's penalty, exclusion and search rules."""
+    c, d = cfg.contact, cfg.geometry.fiber_diameter
+    ends = np.concatenate([mesh.node_groups["top"], mesh.node_groups["bottom"]])
+    surface = outer_surface(mesh.nodes, mesh.blocks, ends, mesh.node_param * centerline.speed)
+    penalty = c.penalty
+    if penalty is None:
+        S = fiber_material(cfg).compliance(cfg.loading.T0)
+        e_min = 1.0 / float(np.max(np.diag(S)[:3]))
+        h = float(np.median(np.sqrt(surface.weight.sum(axis=1))))
+        penalty = c.penalty_factor * e_min / h
+    return Contact(surface, penalty, c.exclusion if c.exclusion is not None else 3.0 * d,
+                   c.search if c.search is not None else 0.25 * d,
+                   c.smoothing if c.smoothing is not None else 1e-3 * d, step_limit=0.01 * d)
+
+
+def build_model(cfg: Config) -> SolidModel:
+    """The model of cfg's kind (`model.kind`): the coil or the straight fiber."""
+    return MODEL_KINDS[cfg.model.kind].build(cfg)

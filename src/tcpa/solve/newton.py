@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..config import Solver
-from ..fem.assembly import State, Structure
 from .linear import LinearSolveError, LinearSolver
+from .problem import Problem
 
 __all__ = ["NewtonStatus", "newton", "Timings"]
 
@@ -30,12 +31,14 @@ class NewtonStatus:
     residuals: list[float] = field(default_factory=list)  #: N, reduced residual norm per iteration
     factorizations: int = 0
     message: str = ""
+    evaluation: Any = None  #: the problem's evaluation at the returned state, when converged
 
 
-def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, opts: Solver,
-           solver: LinearSolver, timings: Timings) -> tuple[State, NewtonStatus]:
-    """Equilibrium at fixed load and temperature, starting from state. Returns the new state
-    (the input state if not converged) and the status.
+def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
+           timings: Timings) -> tuple[Any, NewtonStatus]:
+    """Solve problem.evaluate(x).residual = 0 starting from state. Returns the new state (the
+    input state if not converged) and the status, whose `evaluation` is that of the returned
+    state when converged.
 
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
     <= utol (mm; rad for the reference rotation). With opts.refactor_ratio > 0 the factorised
@@ -44,14 +47,16 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
     assembled and factorised anew.
     """
     t0 = time.perf_counter()
-    r, data, energy = structure.assemble(state, C, Eth, ref_force, True)
+    ev = problem.evaluate(state, True)
+    r, data, energy = ev.residual, ev.tangent, ev.energy
     timings.assembly += time.perf_counter() - t0
     rn = float(np.linalg.norm(r))
-    gap = structure.min_gap
+    gap = ev.gap
     status = NewtonStatus(False, 0, [rn])
     tol = max(opts.rtol * rn, opts.atol)
     if rn <= opts.atol:
         status.converged = True
+        status.evaluation = ev
         return state, status
     current = state
     for it in range(1, opts.max_iterations + 1):
@@ -60,8 +65,7 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
             if data is not None:
-                solver.factorize(structure.upper_matrix(data) if structure.symmetric else None,
-                                 structure.matrix(data))
+                solver.factorize(*problem.matrices(data))
                 status.factorizations += 1
                 timings.factorizations += 1
             du = solver.solve(-r)
@@ -72,11 +76,11 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         timings.solve += solver.timings["solve"] - s0
         step = 1.0
         t0 = time.perf_counter()
-        trial = structure.update(current, du, step)
-        r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
+        trial = problem.update(current, du, step)
+        ev_t = problem.evaluate(trial, False)
+        step, trial, ev_t = _limit_penetration(problem, current, du, gap, step, trial, ev_t)
+        r_t, energy_t = ev_t.residual, ev_t.energy
         rn_t = float(np.linalg.norm(r_t))
-        step, trial, r_t, energy_t, rn_t = _limit_penetration(
-            structure, current, du, gap, step, trial, r_t, energy_t, C, Eth, ref_force)
         if opts.line_search:
             # The problem is conservative: a step is accepted when it lowers the residual norm or
             # gives sufficient decrease of the potential energy (Armijo); only if both fail is it
@@ -88,8 +92,9 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
                                            or (slope < 0 and energy_t <= energy + 1e-4 * step * slope))):
                 step *= 0.5
                 tries += 1
-                trial = structure.update(current, du, step)
-                r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
+                trial = problem.update(current, du, step)
+                ev_t = problem.evaluate(trial, False)
+                r_t, energy_t = ev_t.residual, ev_t.energy
                 rn_t = float(np.linalg.norm(r_t))
         status.residuals.append(rn_t)
         if _cycling(status.residuals):
@@ -107,12 +112,14 @@ def newton(structure: Structure, state: State, C, Eth, ref_force: np.ndarray, op
         keep = opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
         data = None
         if not converged and not keep:
-            r_t, data, energy_t = structure.assemble(trial, C, Eth, ref_force, True)
+            ev_t = problem.evaluate(trial, True)
+            r_t, data, energy_t = ev_t.residual, ev_t.tangent, ev_t.energy
         timings.assembly += time.perf_counter() - t0
         current, r, rn, energy = trial, r_t, rn_t, energy_t
-        gap = structure.min_gap  # of the accepted trial, the last state assembled
+        gap = ev_t.gap  # of the accepted trial
         if converged:
             status.converged = True
+            status.evaluation = ev_t
             return current, status
     status.message = (f"not converged in {opts.max_iterations} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
@@ -130,25 +137,25 @@ def _cycling(residuals: list[float], rel: float = 1e-3) -> bool:
     return same and abs(r[-1] - r[-2]) > 10 * rel * r[-1]
 
 
-def _limit_penetration(structure, current, du, gap, step, trial, r_t, energy_t, C, Eth, ref_force):
+def _limit_penetration(problem: Problem, current, du, gap, step, trial, ev_t):
     """Shorten a Newton step that would push the contact surfaces deep into each other.
 
     A tangent knows only the contact points active where it was formed: on a closing coil the
     full step drives the turns that are about to touch far through each other (tenths of a
     millimetre), and the iterations then spend themselves pushing them back out. The step is
     scaled (linearly in the smallest gap, a few times) so that the new deepest penetration is
-    at most max(step_limit, 1.5 × the current one); the line search then works from there.
+    at most max(max_penetration, 1.5 × the current one); the line search then works from there.
     """
-    limit = getattr(structure.contact, "step_limit", np.inf) if structure.contact is not None else np.inf
+    limit = problem.max_penetration
     if not np.isfinite(limit):
-        return step, trial, r_t, energy_t, float(np.linalg.norm(r_t))
+        return step, trial, ev_t
     depth = max(limit, -1.5 * gap) if np.isfinite(gap) else limit
     g0 = gap if np.isfinite(gap) else 0.0
     for _ in range(4):
-        g_t = structure.min_gap
+        g_t = ev_t.gap
         if not g_t < -depth:
             break
         step *= min(0.9, max(0.05, (g0 + depth) / (g0 - g_t)))
-        trial = structure.update(current, du, step)
-        r_t, _, energy_t = structure.assemble(trial, C, Eth, ref_force, False)
-    return step, trial, r_t, energy_t, float(np.linalg.norm(r_t))
+        trial = problem.update(current, du, step)
+        ev_t = problem.evaluate(trial, False)
+    return step, trial, ev_t

@@ -1,20 +1,22 @@
 """The isobaric test's two steps (DESIGN §5): ramp the load at T0, then ramp the temperature with
-the load held. Increments are cut back (halved) when Newton fails and grow back afterwards."""
+the load held. Increments are cut back (halved) when Newton fails and grow back afterwards.
+After every converged increment each observer's `on_increment(increment)` is called, in order:
+recording, writing files and printing progress are observers (`tcpa.results.observers`)."""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
 from ..fem.assembly import State
-from ..fem.model import CoilModel
+from ..fem.model import SolidModel
 from .linear import LinearSolver
 from .newton import NewtonStatus, Timings, newton
 
-__all__ = ["Increment", "StepFailure", "extrapolate", "run_steps", "schedule"]
+__all__ = ["Increment", "Observer", "StepFailure", "run_steps", "schedule"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,20 @@ class Increment:
     temperature: float  #: °C
     load: float  #: N
     status: NewtonStatus
+    state: State  #: the converged state
+    previous: tuple[float, State] | None = None  #: (value, state) of the increment before it in
+    #: the same step: the path predictor's memory, which a checkpoint keeps
+
+    @property
+    def evaluation(self) -> Any:
+        """The model's assembly at the converged state (residual, reaction, energy, gap)."""
+        return self.status.evaluation
+
+
+class Observer(Protocol):
+    """Called after every converged increment."""
+
+    def on_increment(self, increment: Increment) -> None: ...
 
 
 class StepFailure(RuntimeError):
@@ -45,43 +61,13 @@ def schedule(start: float, end: float, step: float) -> list[float]:
     return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
 
 
-def extrapolate(structure, state: State, previous: State, factor: float) -> State:
-    """state + factor (state - previous): a first guess for the next increment (u, u_ref and the
-    rotation vector ψ are all additive coordinates)."""
-    guess = State(state.u + factor * (state.u - previous.u),
-                  state.u_ref + factor * (state.u_ref - previous.u_ref),
-                  state.psi + factor * (state.psi - previous.psi))
-    guess.psi[structure.fixed_ref[3:]] = 0.0
-    structure.apply_reference(guess)
-    return guess
-
-
-def _min_gap(structure, state: State) -> float:
-    cr = structure.contact_state(state)
-    if cr is None:
-        return np.inf
-    finite = cr.gap[np.isfinite(cr.gap)]
-    return float(finite.min()) if len(finite) else np.inf
-
-
-def _touching(structure, state: State) -> bool:
-    """Whether any contact point of the state carries force (gap below the smoothing δ)."""
-    return structure.contact is not None and _min_gap(structure, state) < structure.contact.smoothing
-
-
-def _penetrates(structure, state: State) -> bool:
-    """Whether the state pushes contact surfaces deeper into each other than one Newton step may."""
-    return structure.contact is not None and _min_gap(structure, state) < -structure.contact.step_limit
-
-
-def run_steps(model: CoilModel, on_increment: Callable[[Increment, State, tuple | None], None],
+def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
               state: State | None = None, start: tuple[int, float] | None = None,
               previous: tuple[float, State] | None = None,
               solver: LinearSolver | None = None, timings: Timings | None = None,
               deadline: float | None = None) -> State:
-    """Run both steps, calling on_increment(increment, state, previous) after every converged
-    increment; previous = (value, state) of the increment before it in the same step (the
-    predictor's memory), or None.
+    """Run both steps, calling every observer's on_increment(increment) after every converged
+    increment. Returns the final state.
 
     start = (step, value) and previous resume after a converged increment: value is the load
     factor in step 1 or the temperature in step 2. deadline (time.monotonic() seconds): past it,
@@ -89,10 +75,9 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State, tuple 
     """
     cfg = model.config
     ld, opts = cfg.loading, cfg.solver
-    st = model.structure
     solver = solver or LinearSolver(opts.linear_solver)
     timings = timings if timings is not None else Timings()
-    state = state or State(np.zeros_like(model.mesh.nodes))
+    state = state or model.initial_state()
 
     def ramp(step: int, x0: float, targets: list[float], T_of, P_of, previous):
         nonlocal state
@@ -106,25 +91,26 @@ def run_steps(model: CoilModel, on_increment: Callable[[Increment, State, tuple 
                     dx = target - x
                 x_new = x + dx
                 T, P = T_of(x_new), P_of(x_new)
-                C, E = model.material_arrays(T)
-                force = model.load_vector(P)
+                problem = model.problem(T, P)
                 new, status = None, None
                 if deadline is not None and time.monotonic() > deadline:
                     raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
                                       NewtonStatus(False, 0, message="the run's time budget is spent"))
-                if previous is not None and not _touching(st, state):
+                if previous is not None and not model.touching(state):
                     # linear extrapolation of the path as the first guess; not once surfaces
                     # touch (the path then bends where contact points open and close), nor if
                     # the guess would push them through each other
-                    guess = extrapolate(st, state, previous[1], dx / (x - previous[0]))
-                    if not _penetrates(st, guess):
-                        new, status = newton(st, guess, C, E, force, opts, solver, timings)
+                    guess = model.extrapolate(state, previous[1], dx / (x - previous[0]))
+                    if not model.penetrates(guess):
+                        new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
-                    new, status = newton(st, state, C, E, force, opts, solver, timings)
+                    new, status = newton(problem, state, opts, solver, timings)
                 if status.converged:
                     previous = (x, state)
                     state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
-                    on_increment(Increment(step, x, T, P, status), state, previous)
+                    inc = Increment(step, x, T, P, status, state, previous)
+                    for observer in observers:
+                        observer.on_increment(inc)
                     if cuts:
                         dx = min(abs(2 * dx), abs(dx_full)) * np.sign(dx_full)
                         cuts -= 1

@@ -22,6 +22,7 @@ import math
 import os
 import re
 import shutil
+import sys
 import time
 import tomllib
 from dataclasses import dataclass
@@ -29,9 +30,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Callable
 
-from ..config import ConfigError, config_from_dict
+from ..config import ConfigError, config_from_dict, resolve
 
-__all__ = ["STUDIES", "Study", "Variant", "load_study", "run_studies", "run_study", "run_variant", "study_text"]
+__all__ = ["STUDIES", "Study", "StudyResult", "Variant", "load_study", "run_studies", "run_study",
+           "run_variant", "study", "study_text"]
 
 STUDIES = ["validation", "chirality", "partitions", "twist", "anisotropy", "cte", "core-shell"]
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
@@ -129,14 +131,14 @@ def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | Non
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         except (ImportError, ValueError):
             pass
-    from ..materials import resolved_config
-    from ..runner import ResumeError, config_hash, run
+    from ..results import ResumeError
+    from ..simulation import config_hash, run
     from ..solve.stepping import StepFailure
 
     t0 = time.perf_counter()
     out = Path(out_dir)
     cfg = config_from_dict(doc)
-    key = config_hash(resolved_config(cfg))
+    key = config_hash(resolve(cfg))
     summary_path = out / "summary.json"
     if summary_path.exists():
         try:
@@ -203,16 +205,16 @@ def run_study(study: Study, out_dir: str | Path, extra: dict | None = None, work
 def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = None,
                 workers: int | None = None, scheduler: str | None = None,
                 log: Callable[[str], None] = print,
-                variant_timeout: float | None = None) -> dict[str, dict]:
+                variant_timeout: float | None = None, claims_out: dict | None = None) -> dict[str, dict]:
     """Run the variants of several studies on one cluster (all submitted at once, so no worker
     idles while another study's slow variant finishes); each study's study.csv, study.png and
     report.md are written as soon as its last variant is in. variant_timeout: seconds of wall time
     a variant's run may take in this invocation before it stops as failed (its converged
-    increments kept; run again, it resumes). Returns {study: {variant: result}}."""
+    increments kept; run again, it resumes). claims_out, a dict, receives {study: the claims
+    checked} (see tcpa.studies.report.write_outputs). Returns {study: {variant: result}}."""
     from distributed import as_completed
 
-    from ..materials import resolved_config
-    from ..runner import config_hash
+    from ..simulation import config_hash
     from .report import write_outputs
 
     tasks = []  # (study, variant name, doc, folder)
@@ -224,6 +226,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     t0 = time.perf_counter()
     client, cluster, threads = _cluster(len(tasks), workers, scheduler)
     results: dict[str, dict[str, dict]] = {s.name: {} for s in studies}
+    claims: dict[str, list] = {}
     started = {s.name: time.perf_counter() for s in studies}
     try:
         log(f"tcpa study: {len(tasks)} variants of {len(studies)} studies on "
@@ -232,7 +235,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
         # run once; the others copy its files when it is done
         futures, first = {}, {}
         for study, name, doc, folder in tasks:
-            key = config_hash(resolved_config(config_from_dict(doc)))
+            key = config_hash(resolve(config_from_dict(doc)))
             tag = f"tcpa-{study.name}-{name}-{time.time_ns()}"
             if key in first:
                 fut0, folder0, name0 = first[key]
@@ -261,11 +264,56 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
                 ordered = {v.name: results[study.name][v.name] for v in study.variants}
                 results[study.name] = ordered
                 root = Path(out_dir) / study.name
-                write_outputs(study, root, ordered, time.perf_counter() - started[study.name])
+                claims[study.name] = write_outputs(study, root, ordered, time.perf_counter() - started[study.name])
                 log(f"tcpa study {study.name}: {root}/study.csv, study.png, report.md")
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     log(f"tcpa study: done in {time.perf_counter() - t0:.1f} s")
+    if claims_out is not None:
+        claims_out.update(claims)
     return results
+
+
+# ----------------------------------------------------------------------------- library entry
+@dataclass(frozen=True)
+class StudyResult:
+    """What `tcpa.study` returns."""
+
+    name: str
+    table: "pandas.DataFrame"  #: study.csv: one row per variant and increment
+    claims: list[tuple[str, bool | None, str]]  #: (claim, reproduced (None: not checked), numbers)
+    variants: dict[str, dict]  #: per variant: status ('done', 'reused', 'resumed', 'failed'), wall_s, ...
+    folder: Path  #: where the variants' run folders, study.csv, study.png and report.md are
+
+    @property
+    def failed(self) -> list[str]:
+        return [n for n, r in self.variants.items() if r["status"] == "failed"]
+
+
+def study(name_or_file: str, out_dir: str | Path = "studies", *, overrides: dict | None = None,
+          workers: int | None = None, scheduler: str | None = None,
+          variant_timeout: float | None = None, progress: bool = False) -> StudyResult:
+    """Run one of the paper's studies (by name) or a study file, its variants in parallel on
+    Dask, into out_dir/<study name>/; return its table and claims.
+
+    overrides: config values set in every variant, by section ({"mesh": {"per_turn": 16}}).
+    workers: local Dask workers (default one per core); scheduler: an existing cluster's
+    address. Finished variants in out_dir are reused, interrupted ones resumed.
+
+    Example:
+        >>> res = tcpa.study("chirality", "studies", overrides={"loading": {"T_end": 60.0}})  # doctest: +SKIP
+        >>> res.table.groupby("variant")["stroke_percent"].last()  # doctest: +SKIP
+        >>> [ok for _, ok, _ in res.claims]  # doctest: +SKIP
+    """
+    import pandas as pd
+
+    s = load_study(name_or_file, overrides)
+    claims: dict[str, list] = {}
+    log = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    variants = run_studies([s], out_dir, overrides, workers, scheduler, log, variant_timeout,
+                           claims_out=claims)[s.name]
+    root = Path(out_dir) / s.name
+    table = pd.read_csv(root / "study.csv")
+    return StudyResult(s.name, table, claims.get(s.name, []), variants, root)

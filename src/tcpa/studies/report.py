@@ -160,7 +160,10 @@ def check_claims(kind: str, c: dict[str, float], curves: dict[str, list[dict]], 
     return out
 
 
-def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> None:
+def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> list[tuple[str, bool | None, str]]:
+    """Write study.csv, study.png and report.md under root; return the claims checked, as
+    (claim, reproduced: True / False / None = not checked, the numbers), those at the maximum
+    temperature first, then those compared again before any coil closes."""
     curves = {name: _read(root / name / "curve.csv") for name in results}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -193,6 +196,7 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> N
         lines += [f"- {n}: {results[n].get('error', '')}" for n in failed]
     lines += ["", "## The paper's claims", ""]
     claims = check_claims(study.claims, c, curves, study.y)
+    checked = list(claims)
     if not claims:
         lines.append("(this study names no claims)")
     lines += _claim_lines(claims)
@@ -208,9 +212,12 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> N
         if open_claims:
             lines += ["", f"### Before any coil closes (at {T_open:g} °C, the last temperature at which "
                       "no variant's turns carry contact force)", ""]
-            lines += _claim_lines((text.replace("at the maximum temperature", f"at {T_open:g} °C"), ok, n)
-                                  for text, ok, n in open_claims)
+            again = [(text.replace("at the maximum temperature", f"at {T_open:g} °C"), ok, n)
+                     for text, ok, n in open_claims]
+            lines += _claim_lines(again)
+            checked += again
     write_atomic(root / "report.md", "\n".join(lines) + "\n")
+    return checked
 
 
 def _claim_lines(claims) -> list[str]:

@@ -1,0 +1,253 @@
+"""The config schema: one frozen dataclass per TOML section, each field with its documentation
+(units: mm, N, MPa, °C, degrees) and its value rule, applied on construction. A field whose
+default is None is optional: unset, its value is derived (`tcpa.config.resolve`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from .validation import check_fields, real
+
+__all__ = ["Model", "Fiber", "Geometry", "Twist", "Material", "Core", "Loading", "Mesh", "Contact",
+           "Solver", "Output", "SECTIONS", "MATERIAL_VARIANTS"]
+
+
+def _f(default: Any, doc: str, rule: tuple) -> Any:
+    """A config field with its documentation (units) and its value rule; optional if None."""
+    meta = {"doc": doc, "check": rule, "optional": default is None}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+class _Section:
+    """A TOML section: construction applies every field's rule (ConfigError naming
+    `section_name.field`) and normalises ints given for floats and lists of numbers to floats."""
+
+    section_name = ""  # the TOML table name; a plain class attribute, not a field
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+_POSITIVE, _KELVIN0 = real(0, lo_open=True), real(-273.15)
+
+
+@dataclass(frozen=True)
+class Model(_Section):
+    """[model]: what is modelled."""
+
+    section_name = "model"
+    kind: str = _f("coil", "what is modelled: 'coil' (the TCPA) or 'fiber' (the straight twisted "
+                   "precursor fiber, DESIGN §7)", ("choice", ["coil", "fiber"]))
+
+
+@dataclass(frozen=True)
+class Fiber(_Section):
+    """[fiber]: the straight twisted fiber (model.kind = 'fiber')."""
+
+    section_name = "fiber"
+    length: float | None = _f(None, "mm, length of the straight fiber (default 40 r_f)", _POSITIVE)
+    end_rotation: str = _f("free", "top end's rotation about the fiber axis: 'free' (torsional "
+                           "actuation) or 'fixed' (blocked torque)", ("choice", ["free", "fixed"]))
+    layers: int = _f(40, "element layers along the fiber", ("int", 2, 4096))
+
+
+@dataclass(frozen=True)
+class Geometry(_Section):
+    """[geometry]: the coil's shape (mm)."""
+
+    section_name = "geometry"
+    coil_diameter: float = _f(4.35, "mm, mean coil diameter D (mandrel + fiber diameter)", _POSITIVE)
+    fiber_diameter: float = _f(1.0, "mm, fiber diameter d", _POSITIVE)
+    pitch: float = _f(4.57, "mm, rise per turn p", _POSITIVE)
+    turns: float = _f(5.0, "number of turns N (> 0, may be fractional)", real(0, 100, lo_open=True))
+    handedness: str = _f("right", "coil handedness: 'right' or 'left'", ("choice", ["right", "left"]))
+
+    @property
+    def coil_radius(self) -> float:
+        """mm, centerline radius R = D / 2."""
+        return 0.5 * self.coil_diameter
+
+    @property
+    def fiber_radius(self) -> float:
+        """mm, r_f = d / 2."""
+        return 0.5 * self.fiber_diameter
+
+    @property
+    def helix_angle(self) -> float:
+        """rad, ψ = atan(p / (π D))."""
+        return math.atan(self.pitch / (math.pi * self.coil_diameter))
+
+    @property
+    def sign(self) -> int:
+        """h = +1 right-handed, -1 left-handed."""
+        return 1 if self.handedness == "right" else -1
+
+    @property
+    def length(self) -> float:
+        """mm, unloaded coil length L0 = N p."""
+        return self.turns * self.pitch
+
+
+@dataclass(frozen=True)
+class Twist(_Section):
+    """[twist]: the fiber's twist (degrees) and its discretisation in annuli."""
+
+    section_name = "twist"
+    surface_angle: float = _f(31.0, "degrees, surface twist angle α_f, 0 <= α_f < 90", real(0, 90, hi_open=True))
+    chirality: str = _f("homochiral", "'homochiral' (fiber twist = coil handedness) or 'heterochiral'",
+                        ("choice", ["homochiral", "heterochiral"]))
+    partitions: int = _f(5, "number of concentric annuli n (equal width r_f / n)", ("int", 1, 200))
+    sampling: str = _f("mean", "twist angle per annulus: 'mean' (mid-radius), 'outer' (outer radius) "
+                       "or 'continuous' (α(ρ) at each quadrature point)",
+                       ("choice", ["mean", "outer", "continuous"]))
+
+
+MATERIAL_VARIANTS = ["reference", "mat1", "mat2", "mat3", "mat4",
+                     "cte_a", "cte_b", "cte_c", "cte_d", "cte_e", "cte_f"]
+
+
+@dataclass(frozen=True)
+class Material(_Section):
+    """[material]: the fiber material (MPa, °C, 1/°C); unset constants come from the preset."""
+
+    section_name = "material"
+    preset: str = _f("nylon66", "fiber material preset", ("choice", ["nylon66"]))
+    variant: str = _f("reference", "the paper's variants: 'reference' (= mat4), 'mat1'..'mat4' "
+                      "(isotropic / anisotropic elasticity and CTE), 'cte_a'..'cte_f' (DESIGN §3.3)",
+                      ("choice", MATERIAL_VARIANTS))
+    thermal_strain: str = _f("integral", "'integral' (ε = ∫α dT, default) or 'secant' "
+                             "(ε = α(T)(T - T_ref) - α(T0)(T0 - T_ref), Abaqus' convention)",
+                             ("choice", ["integral", "secant"]))
+    thermal_measure: str = _f("stretch", "thermal Green strain: 'stretch' (E_th = ε + ε²/2: a free "
+                              "body reaches the stretch 1 + ε exactly), 'linear' (E_th = ε) or "
+                              "'gradient' (CalculiX 2.20: ε subtracted from the displacement "
+                              "gradient, not objective; for comparisons with CalculiX only)",
+                              ("choice", ["stretch", "linear", "gradient"]))
+    T_ref: float | None = _f(None, "°C, reference temperature of the secant CTE (default: loading.T0)",
+                             _KELVIN0)
+    E11_glassy: float | None = _f(None, "MPa, axial modulus below Tg (preset 2390)", _POSITIVE)
+    E11_rubbery: float | None = _f(None, "MPa, axial modulus above Tg (preset 250)", _POSITIVE)
+    E22_glassy: float | None = _f(None, "MPa, transverse modulus below Tg (preset 1290)", _POSITIVE)
+    E22_rubbery: float | None = _f(None, "MPa, transverse modulus above Tg (preset 75)", _POSITIVE)
+    G12_glassy: float | None = _f(None, "MPa, axial shear modulus below Tg (preset 373)", _POSITIVE)
+    G12_rubbery: float | None = _f(None, "MPa, axial shear modulus above Tg (preset 50)", _POSITIVE)
+    nu12: float | None = _f(None, "Poisson's ratio ν12 = ν13 (preset 0.40)", real(-1, 0.5, True, True))
+    nu23: float | None = _f(None, "Poisson's ratio ν23 (preset 0.40)", real(-1, 1, True, True))
+    Tg: float | None = _f(None, "°C, glass transition temperature of the sigmoid (preset 45)", _KELVIN0)
+    sigmoid_rate: float | None = _f(None, "1/°C, sigmoid steepness a (preset 0.1)", _POSITIVE)
+    alpha11: list[float] | None = _f(None, "1/°C, axial CTE polynomial [c2, c1, c0]: α = c2 T² + c1 T "
+                                     "+ c0 (preset [-7.711e-9, -4.941e-7, -7.591e-6])", ("poly",))
+    alpha22: list[float] | None = _f(None, "1/°C, radial CTE polynomial [c2, c1, c0] "
+                                     "(preset [8.288e-9, 9.698e-7, 1.408e-4])", ("poly",))
+    cte_data_range: list[float] = _f([-150.0, 100.0], "°C, [low, high] temperatures of the data the "
+                                     "CTE fit rests on; outside it the fit is extrapolated (a "
+                                     "warning, not an error)", ("range",))
+
+
+@dataclass(frozen=True)
+class Core(_Section):
+    """[core]: an optional isotropic core (mm, MPa, 1/°C); unset constants from the preset."""
+
+    section_name = "core"
+    radius: float = _f(0.0, "mm, radius of an isotropic core (0 = no core), < fiber radius", real(0))
+    material: str = _f("epoxy", "core material preset", ("choice", ["epoxy"]))
+    E: float | None = _f(None, "MPa, core Young's modulus (preset 1000)", _POSITIVE)
+    nu: float | None = _f(None, "core Poisson's ratio (preset 0.35)", real(-1, 0.5, True, True))
+    alpha: float | None = _f(None, "1/°C, core CTE (preset 3.5e-5)", real())
+
+
+@dataclass(frozen=True)
+class Loading(_Section):
+    """[loading]: the load step (N) and the heating step (°C)."""
+
+    section_name = "loading"
+    load: float = _f(0.1, "N, axial force P at the reference point: coil: at the bottom end along -z; "
+                     "fiber: at the top end along +z (0 = free actuation)", real(0))
+    T0: float = _f(23.0, "°C, initial, stress-free temperature", real(-273.15, lo_open=True))
+    T_end: float = _f(122.0, "°C, final temperature of the heating step", real(-273.15, lo_open=True))
+    temperature_step: float = _f(5.0, "°C, temperature increment of the heating step (> 0)", _POSITIVE)
+    load_increments: int = _f(4, "increments of the load step", ("int", 1, 1000))
+    end: str = _f("paper", "bottom end: 'paper' (rigid, rotation about z fixed) or 'guided' "
+                  "(rigid, only z translation free)", ("choice", ["paper", "guided"]))
+
+
+@dataclass(frozen=True)
+class Mesh(_Section):
+    """[mesh]: element type and divisions."""
+
+    section_name = "mesh"
+    kind: str = _f("swept", "'swept': structured 20-node hexahedra / 15-node wedges along the fiber; "
+                   "'tet': the paper's 10-node tetrahedra (gmsh), the section's arcs in `around` "
+                   "divisions, size annulus width / per_annulus, per_turn layers (coil only)",
+                   ("choice", ["swept", "tet"]))
+    element: str = _f("hex20", "swept mesh elements: 'hex20' (20-node hexahedra, 15-node wedges at the "
+                      "centre) or 'hex27' (27-node hexahedra, 18-node wedges; needs integration = "
+                      "'full'); docs/verification.md compares them", ("choice", ["hex20", "hex27"]))
+    around: int = _f(8, "element divisions around the fiber circumference (multiple of 4)", ("int", 8, 256))
+    per_annulus: int = _f(1, "element divisions through each annulus", ("int", 1, 16))
+    per_turn: int = _f(8, "element divisions along the fiber per coil turn (8: the validation stroke "
+                       "within 0.6 % of the converged value, docs/verification.md)", ("int", 4, 1024))
+    orientation: str = _f("point", "material frames at every quadrature point ('point') or one per "
+                          "element at its centre ('element', as an Abaqus/CalculiX orientation "
+                          "distribution holds them)", ("choice", ["point", "element"]))
+    integration: str = _f("reduced", "'full' (hex 3x3x3, wedge 6x3) or 'reduced' (hex 2x2x2, wedge 6x2; "
+                          "hex20 only)", ("choice", ["full", "reduced"]))
+
+
+@dataclass(frozen=True)
+class Contact(_Section):
+    """[contact]: the coil's penalty self-contact (N, mm)."""
+
+    section_name = "contact"
+    enabled: bool = _f(True, "frictionless penalty self-contact of the coil's fiber surface, so that "
+                       "heated turns close up instead of passing through each other (DESIGN §5; "
+                       "the straight fiber has none)", ("bool",))
+    penalty: float | None = _f(None, "N/mm³, penalty stiffness ε_N (default penalty_factor × E_min(T0) "
+                               "/ h: E_min the fiber's smallest Young's modulus at T0, h the median "
+                               "outer-face size)", _POSITIVE)
+    penalty_factor: float = _f(1.0, "multiplies E_min(T0) / h in the default penalty; the penetration "
+                               "at pressure p is about p h / (factor E_min)", _POSITIVE)
+    friction: float = _f(0.0, "Coulomb friction coefficient; only 0 (frictionless) is implemented", real(0))
+    exclusion: float | None = _f(None, "mm of fiber arc length within which two surface points never "
+                                 "pair (default 3 d: a face does not contact its own neighbours)", _POSITIVE)
+    search: float | None = _f(None, "mm, gap below which surface pairs are searched and enter the "
+                              "sparse pattern (default d / 4)", _POSITIVE)
+    smoothing: float | None = _f(None, "mm, δ: the penalty law's kink at zero gap is rounded over ±δ "
+                                 "(pressure ε_N δ / 4 at contact; default 1e-3 d)", _POSITIVE)
+
+
+@dataclass(frozen=True)
+class Solver(_Section):
+    """[solver]: Newton iteration and linear solver options (N, mm)."""
+
+    section_name = "solver"
+    max_iterations: int = _f(20, "Newton iterations per increment before a cut-back", ("int", 1, 500))
+    rtol: float = _f(1e-8, "residual tolerance relative to the increment's first residual",
+                     real(0, 1, True, True))
+    atol: float = _f(1e-9, "N, absolute residual tolerance", _POSITIVE)
+    utol: float = _f(1e-7, "mm, tolerance on the largest Newton correction", _POSITIVE)
+    line_search: bool = _f(True, "backtracking line search (residual norm or energy decrease)", ("bool",))
+    refactor_ratio: float = _f(0.3, "reuse the factorised tangent while each iteration cuts the residual "
+                               "below this ratio (0 = full Newton, a new tangent every iteration)",
+                               real(0, 1, hi_open=True))
+    max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
+    linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
+                            "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
+                            ("choice", ["pardiso", "mumps", "superlu"]))
+
+
+@dataclass(frozen=True)
+class Output(_Section):
+    """[output]: which files a run writes besides its curves and summary."""
+
+    section_name = "output"
+    xdmf: bool = _f(True, "write fields.xdmf (+ .h5) for ParaView", ("bool",))
+    plot: bool = _f(True, "write stroke.png", ("bool",))
+
+
+SECTIONS: dict[str, type] = {cls.section_name: cls for cls in (
+    Model, Fiber, Geometry, Twist, Material, Core, Loading, Mesh, Contact, Solver, Output)}

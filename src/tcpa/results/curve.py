@@ -1,0 +1,82 @@
+"""The stroke–temperature curve in memory: an observer that records every converged increment
+and the DataFrame of curve.csv's columns built from its records (DESIGN §5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .files import CURVE_COLUMNS, INTEGER_COLUMNS
+
+__all__ = ["CurveRecorder", "RECORD_COLUMNS", "curve_frame"]
+
+#: what is recorded per increment before the strains and the stroke are derived
+RECORD_COLUMNS = ("step", "temperature", "load", "length", "rotation_deg", "newton_iterations")
+
+
+def curve_frame(records: list[dict], extra: tuple[str, ...], L0: float, L_loaded: float | None):
+    """The curve as a DataFrame with curve.csv's columns: strain relative to the loaded state
+    (length L_loaded at the end of step 1; NaN while it is unknown) and to the undeformed length
+    L0 (mm); stroke = contraction relative to the loaded state, in percent. extra: the model's
+    own columns, after the common ones."""
+    import pandas as pd
+
+    columns = CURVE_COLUMNS + list(extra)
+    df = pd.DataFrame.from_records(records, columns=list(RECORD_COLUMNS) + list(extra))
+    length = df["length"].to_numpy(dtype=float)
+    df["strain_initial"] = (length - L0) / L0
+    if L_loaded is None:
+        df["strain_loaded"] = np.nan
+        df["stroke_percent"] = np.nan
+    else:
+        s = (length - L_loaded) / L_loaded
+        df["strain_loaded"] = s
+        df["stroke_percent"] = -100.0 * s
+    df = df[columns]
+    for c in columns:
+        df[c] = df[c].astype(np.int64 if c in INTEGER_COLUMNS else float)
+    return df
+
+
+class CurveRecorder:
+    """Observer: one record per converged increment (common columns and the model's own), the
+    loaded length once the load step ends, and, with keep_fields, the displacement and the
+    model's nodal fields of each increment (for `Result.fields()` and `Result.save`)."""
+
+    def __init__(self, model, keep_fields: bool = True):
+        self.model = model
+        self.extra = tuple(model.curve_columns)
+        self.L0 = model.length  #: mm, unloaded length
+        self.L_loaded: float | None = None  #: mm, length at the end of the load step
+        self.records: list[dict] = []
+        self.keep_fields = keep_fields
+        self.fields: list[tuple[int, float, np.ndarray, dict]] = []  #: (increment, T, u, point data)
+        self.last = None  #: the last increment seen (its state and predictor memory)
+
+    def restore(self, records: list[dict], L_loaded: float | None) -> None:
+        """Start from the records of a checkpoint (a resumed run)."""
+        self.records = list(records)
+        self.L_loaded = L_loaded
+
+    def on_increment(self, inc) -> None:
+        state = inc.state
+        length = self.model.length_of(state)
+        extra, point_data = self.model.measures(state, inc.evaluation)
+        rec = dict(step=inc.step, temperature=inc.temperature, load=inc.load, length=length,
+                   rotation_deg=self.model.rotation_deg(state),
+                   newton_iterations=inc.status.iterations)
+        rec.update({c: extra.get(c, math.nan) for c in self.extra})
+        self.records.append(rec)
+        load = self.model.config.loading.load
+        if inc.step == 1 and abs(inc.load - load) <= 1e-12 * max(load, 1.0) and self.L_loaded is None:
+            self.L_loaded = length
+        self.point_data = point_data
+        if self.keep_fields:
+            self.fields.append((len(self.records) - 1, inc.temperature, state.u.copy(), point_data))
+        self.last = inc
+
+    def curve(self):
+        """The curve so far as a DataFrame (curve.csv's columns, NaN where a value does not
+        apply)."""
+        return curve_frame(self.records, self.extra, self.L0, self.L_loaded)

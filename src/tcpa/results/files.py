@@ -1,0 +1,115 @@
+"""Small result files: the stroke–temperature curve (CSV), the run summary (JSON) and the stroke
+plot (PNG), written atomically (temporary file + rename), so a reader never sees half a file."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["CURVE_COLUMNS", "CONTACT_COLUMNS", "FIBER_COLUMNS", "INTEGER_COLUMNS", "plot_stroke",
+           "read_curve", "stroke_axes", "write_atomic", "write_curve", "write_figure", "write_json"]
+
+CURVE_COLUMNS = ["step", "temperature", "load", "length", "strain_loaded", "strain_initial",
+                 "stroke_percent", "rotation_deg", "newton_iterations"]
+FIBER_COLUMNS = ["twist_rate", "axial_strain", "torque"]  #: rad/mm, -, N·mm (kind = "fiber")
+CONTACT_COLUMNS = ["contact_force", "contact_points", "min_gap"]  #: N, -, mm (contact enabled)
+INTEGER_COLUMNS = frozenset({"step", "newton_iterations", "contact_points"})
+
+
+def write_atomic(path: Path, data: str | bytes) -> None:
+    path = Path(path)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, mode) as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_curve(path: Path, curve: "pandas.DataFrame") -> None:
+    """curve.csv: a header of the curve's columns, then one line per increment; integers as
+    integers, other numbers with 10 significant digits, NaN (a value that does not apply) as an
+    empty field."""
+    columns = list(curve.columns)
+    lines = [",".join(columns)]
+    for row in curve.itertuples(index=False):
+        lines.append(",".join(_cell(c, v) for c, v in zip(columns, row)))
+    write_atomic(path, "\n".join(lines) + "\n")
+
+
+def _cell(column: str, v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if column in INTEGER_COLUMNS:
+        return str(int(v))
+    return f"{float(v):.10g}"
+
+
+def read_curve(path: Path) -> "pandas.DataFrame":
+    """curve.csv back as a DataFrame: the integer columns as integers, the others as floats,
+    empty fields as NaN."""
+    import pandas as pd
+
+    df = pd.read_csv(path)
+    return df.astype({c: (np.int64 if c in INTEGER_COLUMNS else float) for c in df.columns})
+
+
+def write_json(path: Path, obj: dict) -> None:
+    write_atomic(path, json.dumps(obj, indent=2, default=_json_default) + "\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def plot_stroke(path: Path, curve: "pandas.DataFrame", title: str) -> None:
+    """stroke.png: the heating step's stroke against temperature."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    stroke_axes(ax, curve, title)
+    write_figure(path, fig)
+
+
+def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "") -> None:
+    """Draw the heating step's stroke (%) against temperature (°C) on a matplotlib axes."""
+    heat = curve[(curve["step"] == 2) & curve["stroke_percent"].notna()]
+    ax.plot(heat["temperature"].to_numpy(), heat["stroke_percent"].to_numpy(), "o-", ms=3)
+    ax.set_xlabel("temperature (°C)")
+    ax.set_ylabel("stroke (% contraction of the loaded length)")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+
+
+def write_figure(path: Path, fig) -> None:
+    """Save a matplotlib figure as PNG, atomically, and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
+
+

@@ -1,0 +1,180 @@
+"""Observers of a run that write or print: the result folder's files, the checkpoint and the
+progress lines. Each is told `start(run)` before the first increment, `on_increment(increment)`
+after each converged one and `finish(result)` at the end (also after a failure); `run` is the
+`RunContext` (model, resolved config, the recorder of the curve so far)."""
+
+from __future__ import annotations
+
+import io
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..config import Config, to_toml
+from .curve import RECORD_COLUMNS, CurveRecorder
+from .files import plot_stroke, write_atomic, write_curve, write_json
+from .xdmf import FieldWriter
+
+__all__ = ["Checkpoint", "Checkpointer", "ProgressPrinter", "ResultWriter", "ResumeError", "RunContext"]
+
+
+class ResumeError(RuntimeError):
+    pass
+
+
+@dataclass
+class RunContext:
+    """What observers may read of the run they observe."""
+
+    model: Any  #: the tcpa.fem.model.SolidModel
+    config: Config  #: the resolved config
+    key: str  #: the run's identity (resolved config and code version)
+    recorder: CurveRecorder
+    started: float = field(default_factory=time.perf_counter)  #: perf_counter() at the start
+    resumed_fields: int = 0  #: field increments already in a resumed folder's fields.h5
+
+
+class ResultWriter:
+    """The result folder of `tcpa run`: config.resolved.toml at the start, curve.csv and the
+    fields after every increment, summary.json and stroke.png at the end (docs/model.md,
+    "Result files")."""
+
+    def __init__(self, out_dir: str | Path, xdmf: bool = True, plot: bool = True):
+        self.out = Path(out_dir)
+        self.xdmf, self.plot = xdmf, plot
+        self.fields: FieldWriter | None = None
+
+    def start(self, run: RunContext) -> None:
+        self.run = run
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.write_config(run.config)
+        # the header (and a resumed run's rows), so that even a first-increment failure leaves a curve
+        write_curve(self.out / "curve.csv", run.recorder.curve())
+        if self.xdmf:
+            self.open_fields(run.model, run.resumed_fields)
+
+    def write_config(self, config: Config) -> None:
+        write_atomic(self.out / "config.resolved.toml",
+                     "# the fully resolved configuration of this run\n" + to_toml(config, comments=False))
+
+    def open_fields(self, model, keep: int) -> None:
+        """Start fields.xdmf + .h5 (keep > 0: reopen a resumed run's, keeping that many)."""
+        blocks = model.mesh.blocks
+        self.fields = FieldWriter(
+            self.out / "fields.xdmf", model.mesh.nodes, [(eb.kind, eb.connectivity) for eb in blocks],
+            {"annulus": [eb.annulus.astype(np.int64) for eb in blocks],
+             "core": [eb.core.astype(np.int64) for eb in blocks], "a1": model.element_axis()},
+            keep=keep, point_fields=tuple(model.field_names))
+
+    def on_increment(self, inc) -> None:
+        rec = self.run.recorder
+        write_curve(self.out / "curve.csv", rec.curve())
+        if self.fields is not None:
+            self.fields.add(float(len(rec.records)), inc.state.u, inc.temperature, rec.point_data)
+
+    def write_fields(self, history) -> None:
+        """Write recorded fields [(increment, T, u, point data)] (Result.save)."""
+        for k, T, u, point_data in history:
+            self.fields.add(float(k + 1), u, T, point_data)
+
+    def finish(self, result) -> None:
+        write_json(self.out / "summary.json", result.summary)
+        heat = result.curve[(result.curve["step"] == 2) & result.curve["stroke_percent"].notna()]
+        if self.plot and len(heat):
+            cfg = result.config
+            g, ld = cfg.geometry, cfg.loading
+            plot_stroke(self.out / "stroke.png", result.curve,
+                        f"D {g.coil_diameter:g}, d {g.fiber_diameter:g}, p {g.pitch:g} mm, "
+                        f"α_f {cfg.twist.surface_angle:g}°, {cfg.twist.chirality}, P {ld.load:g} N")
+
+
+@dataclass
+class Checkpoint:
+    """A converged increment to resume from: the curve's records, the loaded length, where the
+    steps stand and the state (with the predictor's previous state)."""
+
+    records: list[dict]
+    L_loaded: float | None
+    start: tuple[int, float]  #: (step, value): load factor in step 1, temperature in step 2
+    state: Any
+    previous: tuple[float, Any] | None
+    n_fields: int
+
+    @classmethod
+    def load(cls, path: str | Path, key: str) -> "Checkpoint":
+        """Read checkpoint.npz; ResumeError if it belongs to another config or code version."""
+        from ..fem.assembly import State
+
+        ck = dict(np.load(path))
+        if str(ck["key"]) != key:
+            raise ResumeError(f"{path} belongs to another configuration or code version; "
+                              "run without --resume (or into another folder)")
+        if "rows" in ck:  # the positional layout of earlier versions
+            names = list(RECORD_COLUMNS) + ["twist_rate", "axial_strain", "torque",
+                                            "contact_force", "contact_points", "min_gap"]
+            rows = ck["rows"].reshape(-1, len(names))
+            table = {n: rows[:, i] for i, n in enumerate(names)}
+        else:
+            names = [k.removeprefix("curve.") for k in ck if k.startswith("curve.")]
+            table = {n: ck[f"curve.{n}"] for n in names}
+        n = len(table["step"])
+        records = [{c: (int(table[c][i]) if c in ("step", "newton_iterations") else float(table[c][i]))
+                    for c in names} for i in range(n)]
+        L = ck["L_loaded"]
+        previous = None
+        if "prev_u" in ck:
+            previous = (float(ck["prev_value"]), State(ck["prev_u"], ck["prev_u_ref"], ck["prev_psi"]))
+        return cls(records, float(L[0]) if len(L) else None, (int(ck["step"]), float(ck["value"])),
+                   State(ck["u"], ck["u_ref"], ck["psi"]), previous, int(ck["n_fields"]))
+
+
+class Checkpointer:
+    """checkpoint.npz after every converged increment (atomically), keyed by field name so that
+    a new curve column shifts nothing; `tcpa run --resume` continues from it."""
+
+    def __init__(self, path: str | Path, with_fields: bool = True):
+        self.path = Path(path)
+        self.with_fields = with_fields  #: whether a fields.h5 beside it grows with the increments
+
+    def start(self, run: RunContext) -> None:
+        self.run = run
+
+    def on_increment(self, inc) -> None:
+        save_checkpoint(self.path, self.run.key, self.run.recorder, inc, self.with_fields)
+
+
+def save_checkpoint(path: Path, key: str, recorder: CurveRecorder, inc, with_fields: bool) -> None:
+    records = recorder.records
+    arrays = {f"curve.{c}": np.array([r[c] for r in records], dtype=float)
+              for c in list(RECORD_COLUMNS) + list(recorder.extra)}
+    state = inc.state
+    arrays.update(key=np.array(key), L_loaded=np.array([] if recorder.L_loaded is None else [recorder.L_loaded]),
+                  step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
+                  psi=state.psi, n_fields=np.array(len(records) if with_fields else 0))
+    if inc.previous is not None:
+        arrays.update(prev_value=np.array(inc.previous[0]), prev_u=inc.previous[1].u,
+                      prev_u_ref=inc.previous[1].u_ref, prev_psi=inc.previous[1].psi)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+class ProgressPrinter:
+    """One line per converged increment (and the model's size at the start) on stderr."""
+
+    def __init__(self, write: Callable[[str], None] | None = None):
+        self.write = write or (lambda msg: print(msg, file=sys.stderr, flush=True))
+
+    def start(self, run: RunContext) -> None:
+        self.run = run
+
+    def on_increment(self, inc) -> None:
+        d = self.run.recorder.curve().iloc[-1]
+        stroke = f"{d['stroke_percent']:7.3f} %" if d["stroke_percent"] == d["stroke_percent"] else "    –    "
+        self.write(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  P = {inc.load:.4g} N  "
+                   f"L = {d['length']:.5f} mm  stroke {stroke}  Newton {inc.status.iterations:2d}  "
+                   f"[{time.perf_counter() - self.run.started:6.1f} s]")

@@ -1,0 +1,41 @@
+"""What the nonlinear solver needs of a problem, and nothing more.
+
+Newton (`tcpa.solve.newton`) drives any object with this shape: it knows residuals, tangents,
+energies and step control, not stiffnesses, temperatures or loads. The finite-element model
+builds one for a given load and temperature (`tcpa.fem.model.Equilibrium`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+__all__ = ["Evaluation", "Problem"]
+
+
+class Evaluation(Protocol):
+    """One evaluation of a problem at a state."""
+
+    residual: np.ndarray  #: the reduced residual (the problem's force units)
+    tangent: Any  #: the tangent's data (None when not asked for); Problem.matrices reads it
+    energy: float  #: the potential whose gradient is the residual
+    gap: float  #: smallest gap of the problem's unilateral constraints (length; +inf if none)
+
+
+class Problem(Protocol):
+    """A conservative nonlinear system r(x) = 0 in the problem's reduced unknowns."""
+
+    @property
+    def max_penetration(self) -> float:
+        """Length a Newton step may push a unilateral constraint past zero gap (+inf: no limit)."""
+
+    def evaluate(self, state: Any, want_tangent: bool) -> Evaluation:
+        """Residual, energy, gap and (if asked) tangent data at state."""
+
+    def update(self, state: Any, du: np.ndarray, step: float) -> Any:
+        """A new state: state advanced by step × the reduced correction du."""
+
+    def matrices(self, tangent: Any) -> tuple[Any, Any]:
+        """(upper triangle or None when the tangent is not symmetric, full matrix) for the
+        linear solver."""

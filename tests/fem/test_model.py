@@ -1,0 +1,95 @@
+"""The model kinds behind one interface: how each is built and constrained, its load and length,
+its equilibrium problem, the path predictor, and the curve columns it measures."""
+
+import numpy as np
+import pytest
+
+from tcpa.config import config_from_dict
+from tcpa.fem.assembly import State
+from tcpa.fem.model import CoilModel, Equilibrium, FiberModel, build_model
+from tests.support import COARSE_COIL
+
+
+@pytest.fixture(scope="module")
+def coil():
+    return build_model(config_from_dict({**COARSE_COIL, "loading": {"load": 0.1}}))
+
+
+@pytest.fixture(scope="module")
+def fiber():
+    return build_model(config_from_dict({"model": {"kind": "fiber"}, "fiber": {"layers": 4},
+                                         "twist": {"partitions": 2}, "loading": {"load": 0.2}}))
+
+
+def test_each_kind_is_built_with_its_own_ends(coil, fiber):
+    assert isinstance(coil, CoilModel) and isinstance(fiber, FiberModel)
+    theta = coil.mesh.node_param  # the end faces lie at the helix's first and last parameter
+    top, bottom = coil.mesh.node_groups["top"], coil.mesh.node_groups["bottom"]
+    assert np.allclose(theta[bottom], 0.0) and np.allclose(theta[top], coil.centerline.param_end)
+    assert set(coil.structure.rigid) == set(bottom) and set(fiber.structure.rigid) == set(fiber.mesh.node_groups["top"])
+    # the coil's rigid end: only the rotation about its axis held (the paper's end); the fiber's
+    # top: free to rotate about z, pulled along +z
+    assert coil.structure.fixed_ref.tolist() == [False] * 5 + [True]
+    assert fiber.structure.fixed_ref.tolist() == [True, True, False, True, True, False]
+    assert coil.load_vector(2.0).tolist() == [0.0, 0.0, -2.0]
+    assert fiber.load_vector(2.0).tolist() == [0.0, 0.0, 2.0]
+    assert coil.length == pytest.approx(0.5 * 4.57) and fiber.length == pytest.approx(20.0)
+
+
+def test_length_follows_the_reference_point(coil, fiber):
+    s = coil.initial_state()
+    s.u_ref[2] = -0.3  # the coil's end moves down: it gets longer
+    assert coil.length_of(s) == pytest.approx(coil.length + 0.3)
+    f = fiber.initial_state()
+    f.u_ref[2] = 0.3
+    assert fiber.length_of(f) == pytest.approx(fiber.length + 0.3)
+
+
+def test_unloaded_body_at_its_stress_free_temperature_is_in_equilibrium(coil):
+    T0 = coil.config.loading.T0
+    ev = coil.problem(T0, 0.0).evaluate(coil.initial_state(), False)
+    assert np.abs(ev.residual).max() < 1e-12 and ev.energy == 0.0 and ev.tangent is None
+    # the load enters as the reference point's external force, nothing else
+    ev = coil.problem(T0, 0.1).evaluate(coil.initial_state(), True)
+    rp = coil.structure.rp
+    assert ev.residual[rp: rp + 3].tolist() == pytest.approx([0.0, 0.0, 0.1])
+    assert np.abs(ev.residual[:rp]).max() == 0.0
+    upper, full = coil.problem(T0, 0.1).matrices(ev.tangent)
+    assert upper.shape == full.shape == (coil.structure.n_dofs,) * 2
+
+
+def test_heating_gives_thermal_forces_and_the_problem_knows_its_contact(coil):
+    p = coil.problem(80.0, 0.0)
+    assert isinstance(p, Equilibrium)
+    assert np.abs(p.evaluate(coil.initial_state(), False).residual).max() > 1e-3
+    assert p.max_penetration == pytest.approx(0.01 * coil.config.geometry.fiber_diameter)
+
+
+def test_predictor_extrapolates_linearly_and_keeps_the_end_rigid(coil):
+    rng = np.random.default_rng(1)
+    a = coil.initial_state()
+    b = State(rng.normal(size=a.u.shape) * 1e-3, np.array([0.0, 0.0, -0.1]), np.array([0.01, 0.02, 0.0]))
+    coil.structure.apply_reference(b)
+    g = coil.extrapolate(b, a, 0.5)
+    free = coil.structure.free_nodes
+    assert np.allclose(g.u[free], 1.5 * b.u[free])
+    assert np.allclose(g.u_ref, 1.5 * b.u_ref) and np.allclose(g.psi, 1.5 * b.psi)
+    placed = g.copy()
+    coil.structure.apply_reference(placed)
+    assert np.array_equal(placed.u, g.u)  # the rigid end's nodes already follow u_ref and ψ
+
+
+def test_each_kind_measures_its_own_columns(coil, fiber):
+    assert coil.curve_columns == ("contact_force", "contact_points", "min_gap")
+    cols, fields = coil.measures(coil.initial_state(), None)
+    assert cols["contact_force"] == 0.0 and cols["contact_points"] == 0
+    assert set(fields) == set(coil.field_names) == {"contact_gap", "contact_pressure"}
+    assert not coil.touching(coil.initial_state()) and not coil.penetrates(coil.initial_state())
+    assert fiber.curve_columns == ("twist_rate", "axial_strain", "torque")
+    s = fiber.initial_state()
+    (z1, _), (z2, _) = fiber.sections
+    s.u[:, 2] = 1e-3 * fiber.mesh.nodes[:, 2]  # a uniform axial strain of 1e-3
+    ev = fiber.problem(23.0, 0.0).evaluate(s, False)
+    cols, fields = fiber.measures(s, ev)
+    assert cols["axial_strain"] == pytest.approx(1e-3) and cols["twist_rate"] == pytest.approx(0.0, abs=1e-15)
+    assert cols["torque"] == ev.reaction[5] and fields == {}

@@ -1,0 +1,93 @@
+"""The results layer: the curve's derived columns, curve.csv's format, the checkpoint keyed by
+name (and the positional layout of earlier versions), and Result save / load."""
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tcpa
+from tcpa.config import load_config
+from tcpa.results import Checkpoint, ResumeError, curve_frame, read_curve, write_curve
+from tcpa.simulation import config_hash, run
+from tcpa.config import resolve
+
+LEGACY = Path(__file__).parent.parent / "data" / "legacy_result"
+
+
+def _records():
+    return [dict(step=1, temperature=23.0, load=0.05, length=10.5, rotation_deg=0.0, newton_iterations=3),
+            dict(step=1, temperature=23.0, load=0.1, length=11.0, rotation_deg=-0.0, newton_iterations=2),
+            dict(step=2, temperature=30.0, load=0.1, length=9.9, rotation_deg=1.25, newton_iterations=4)]
+
+
+def test_curve_strains_and_stroke_follow_their_definitions():
+    df = curve_frame(_records(), (), L0=10.0, L_loaded=11.0)
+    assert list(df["strain_initial"]) == pytest.approx([0.05, 0.1, -0.01])
+    assert list(df["strain_loaded"]) == pytest.approx([-0.5 / 11, 0.0, -1.1 / 11])
+    assert list(df["stroke_percent"]) == pytest.approx([50 / 11, 0.0, 10.0])
+    assert df["step"].dtype == np.int64 and df["newton_iterations"].dtype == np.int64
+    before = curve_frame(_records()[:1], (), L0=10.0, L_loaded=None)
+    assert math.isnan(before["stroke_percent"].iloc[0]) and math.isnan(before["strain_loaded"].iloc[0])
+
+
+def test_curve_csv_writes_integers_ten_digits_and_blanks(tmp_path):
+    recs = [{**r, "contact_force": 0.0, "contact_points": 2.0, "min_gap": math.nan} for r in _records()]
+    df = curve_frame(recs, ("contact_force", "contact_points", "min_gap"), L0=10.0, L_loaded=None)
+    write_curve(tmp_path / "c.csv", df)
+    lines = (tmp_path / "c.csv").read_text().splitlines()
+    assert lines[0] == ("step,temperature,load,length,strain_loaded,strain_initial,stroke_percent,"
+                        "rotation_deg,newton_iterations,contact_force,contact_points,min_gap")
+    assert lines[1] == "1,23,0.05,10.5,,0.05,,0,3,0,2,"
+    assert lines[3].split(",")[5] == "-0.01"  # 10 significant digits, not the float's repr
+    back = read_curve(tmp_path / "c.csv")
+    assert list(back.columns) == list(df.columns)
+    assert back["min_gap"].isna().all() and back["length"].tolist() == [10.5, 11.0, 9.9]
+
+
+def test_a_legacy_folder_loads_and_its_positional_checkpoint_resumes(tmp_path):
+    res = tcpa.load(LEGACY)
+    assert res.completed and len(res.curve) == res.summary["increments"] == 4
+    assert res.final("stroke_percent") == pytest.approx(1.466178131)
+    assert res.state is not None and res.state.u.shape == (len(res.model.mesh.nodes), 3)
+    # the checkpoint of an earlier version (one positional array of rows) resumes: the finished
+    # run continues with nothing to do and rewrites the same curve
+    out = tmp_path / "again"
+    shutil.copytree(LEGACY, out)
+    cfg = load_config(LEGACY / "case.toml")
+    ck = Checkpoint.load(out / "checkpoint.npz", config_hash(resolve(cfg)))
+    assert ck.start == (2, 43.0) and len(ck.records) == 4 and ck.L_loaded == pytest.approx(2.407763563)
+    run(cfg, out, progress=False, resume=True)
+    assert (out / "curve.csv").read_text() == (LEGACY / "curve.csv").read_text()
+
+
+def test_a_checkpoint_of_another_config_is_refused(tmp_path):
+    shutil.copy(LEGACY / "checkpoint.npz", tmp_path / "checkpoint.npz")
+    other = load_config(LEGACY / "case.toml").replace(**{"loading.T_end": 44.0})
+    with pytest.raises(ResumeError, match="another configuration"):
+        Checkpoint.load(tmp_path / "checkpoint.npz", config_hash(resolve(other)))
+
+
+@pytest.mark.slow
+def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_path):
+    cfg = load_config(LEGACY / "case.toml").replace(**{"output.xdmf": True})
+    res = tcpa.simulate(cfg)
+    # the same numbers as the file-writing run of an earlier version (same config but xdmf)
+    write_curve(tmp_path / "mem.csv", res.curve)
+    assert (tmp_path / "mem.csv").read_text() == (LEGACY / "curve.csv").read_text()
+    res.save(tmp_path / "saved")
+    run(cfg, tmp_path / "ran", progress=False)
+    for name in ("curve.csv", "config.resolved.toml"):
+        assert (tmp_path / "saved" / name).read_text() == (tmp_path / "ran" / name).read_text(), name
+    assert {p.name for p in (tmp_path / "saved").iterdir()} == {p.name for p in (tmp_path / "ran").iterdir()}
+    back = tcpa.load(tmp_path / "saved")
+    assert back.curve.equals(read_curve(tmp_path / "ran" / "curve.csv"))
+    assert back.config == res.config
+    mem, disk = res.fields(), back.fields()
+    assert len(mem) == len(disk) == len(res.curve)
+    assert np.array_equal(mem[-1].point_data["displacement"], disk[-1].point_data["displacement"])
+    assert np.array_equal(disk[-1].point_data["displacement"], res.state.u)
+    assert [c.type for c in mem[0].cells] == [c.type for c in disk[0].cells]
+    assert np.array_equal(back.state.u, res.state.u)

@@ -1,0 +1,56 @@
+"""Newton against the problem protocol alone (the toy arctan problem): quadratic convergence
+from near the root, the evaluation of the returned state, divergence reported, and the step
+shortened where a unilateral constraint's gap would be overrun."""
+
+import numpy as np
+import pytest
+
+from tcpa.solve.linear import LinearSolver
+from tcpa.solve.newton import Timings, newton
+from tests.solve.toy import ToyEvaluation, ToyProblem, ToyState, toy_config
+
+
+def _newton(problem, x0, **solver):
+    return newton(problem, ToyState(np.array(x0, dtype=float)), toy_config(**solver).solver,
+                  LinearSolver("superlu"), Timings())
+
+
+def test_converges_quadratically_and_returns_the_evaluation_of_its_state():
+    p = ToyProblem(np.array([1.0, -2.0]))
+    new, status = _newton(p, [1.5, -1.0])
+    assert status.converged
+    assert new.x == pytest.approx([1.0, -2.0], abs=1e-10)
+    r = status.residuals
+    assert all(r[k + 1] <= 2.0 * r[k] ** 2 for k in range(1, len(r) - 1) if r[k] > 1e-6)
+    assert np.array_equal(status.evaluation.residual, np.arctan(new.x - p.target))
+
+
+def test_plain_newton_from_far_away_diverges_and_says_so():
+    new, status = _newton(ToyProblem(np.array([0.0])), [2.0])
+    assert not status.converged
+    assert status.message and status.evaluation is None
+    assert new.x == pytest.approx([2.0])  # the input state comes back
+
+
+def test_line_search_brings_it_home():
+    new, status = _newton(ToyProblem(np.array([0.0])), [2.0], line_search=True)
+    assert status.converged and abs(new.x[0]) < 1e-9
+
+
+class Gapped(ToyProblem):
+    """The toy with a wall: gap = 1 - x (length units); a step may overrun it by at most
+    max_penetration."""
+
+    def evaluate(self, state, want_tangent):
+        ev = super().evaluate(state, want_tangent)
+        return ToyEvaluation(ev.residual, ev.tangent, ev.energy, float(1.0 - state.x.max()))
+
+
+def test_a_step_that_would_overrun_a_gap_is_shortened():
+    p = Gapped(np.array([3.0]), max_penetration=0.01)
+    _newton(p, [0.0], max_iterations=1)
+    # the full Newton step from 0 overshoots far past the wall at x = 1; the step is shortened
+    # until the trial passes it by no more than the limit
+    trials = [x[0] for x in p.evaluations[1:]]
+    assert trials[0] == pytest.approx(10.0 * np.arctan(3.0))  # the full step, gap -11.5
+    assert len(trials) >= 2 and 1.0 - trials[-1] >= -0.01 - 1e-12

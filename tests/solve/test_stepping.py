@@ -1,0 +1,70 @@
+"""The stepping loop on the toy problem: the schedule, the path predictor, cut-backs that halve
+an increment Newton cannot follow and grow it back, StepFailure after the maximum cut-backs, and
+the observers called once per converged increment in order."""
+
+import numpy as np
+import pytest
+
+from tcpa.solve.linear import LinearSolver
+from tcpa.solve.stepping import StepFailure, run_steps, schedule
+from tests.solve.toy import ToyModel, toy_config
+
+
+def test_schedule_hits_the_end_with_a_shorter_last_increment():
+    assert schedule(23.0, 33.0, 5.0) == [28.0, 33.0]
+    assert schedule(23.0, 34.0, 5.0) == [28.0, 33.0, 34.0]
+    assert schedule(0.0, 1.0, 0.25) == [0.25, 0.5, 0.75, 1.0]
+    assert schedule(90.0, 23.0, 30.0) == [60.0, 30.0, 23.0]  # cooling
+
+
+class Log:
+    def __init__(self):
+        self.seen = []
+
+    def on_increment(self, inc):
+        self.seen.append((inc.step, inc.value, float(inc.state.x[0]), inc.status.converged))
+
+
+def test_increments_too_large_for_newton_are_cut_back_and_grow_again():
+    # plain Newton on arctan(x - T) from x = T - ΔT diverges for ΔT > 1.39: the first 5 °C
+    # increment fails, then 2.5, and 1.25 converges; the next try doubles (2.5 °C), and from then
+    # on the path predictor (exact for x = T) starts Newton at the answer
+    model = ToyModel(toy_config())
+    a, b = Log(), Log()
+    end = run_steps(model, [a, b], solver=LinearSolver("superlu"))
+    assert a.seen == b.seen  # every observer, every increment, in order
+    tried = [float(T) for T, _ in model.problems]
+    assert tried == [23.0, 28.0, 25.5, 24.25, 26.75, 28.0, 33.0]
+    assert [(s, v) for s, v, _, _ in a.seen] == [(1, 1.0), (2, 24.25), (2, 26.75), (2, 28.0), (2, 33.0)]
+    assert all(x == pytest.approx(v, abs=1e-7) for s, v, x, _ in a.seen if s == 2)
+    assert end.x == pytest.approx([33.0, 33.0], abs=1e-7)
+
+
+def test_too_few_cutbacks_raise_step_failure_with_the_target():
+    model = ToyModel(toy_config(max_cutbacks=1))
+    log = Log()
+    with pytest.raises(StepFailure, match=r"step 2, increment to T = 25.5"):
+        run_steps(model, [log], solver=LinearSolver("superlu"))
+    assert [s[0] for s in log.seen] == [1]  # the load step converged and was observed
+
+
+def test_the_predictor_extrapolates_the_path():
+    # with line search and small steps Newton converges from anywhere; the predictor's guess
+    # x + Δ (x - x_prev) is exact for x = T, so from the second heating increment on Newton
+    # starts at the answer (no iteration)
+    model = ToyModel(toy_config(line_search=True))
+    model.config = model.config.replace(**{"loading.temperature_step": 1.0})
+    log = Log()
+
+    class Iterations:
+        def __init__(self):
+            self.n = []
+
+        def on_increment(self, inc):
+            self.n.append(inc.status.iterations)
+
+    it = Iterations()
+    run_steps(model, [log, it], solver=LinearSolver("superlu"))
+    assert it.n[2:] == [0] * (len(it.n) - 2)
+    assert it.n[1] > 0
+    assert np.isclose(log.seen[-1][2], 33.0)

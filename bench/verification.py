@@ -1,4 +1,4 @@
-"""Prints the 3D model against its independent answers (issue 3):
+"""Prints the 3D model against its independent answers:
   1. straight twisted fiber vs the exact layered cylinder: ΔT = 5 °C (linear regime) for several
      α_f / partitions / samplings, and 23 → 122 °C (nonlinear: the 3D model's large-rotation
      kinematics and Green thermal strain vs the linear solution), untwist and blocked torque;

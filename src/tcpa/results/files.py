@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["CURVE_COLUMNS", "CONTACT_COLUMNS", "FIBER_COLUMNS", "INTEGER_COLUMNS", "plot_stroke",
-           "read_curve", "stroke_axes", "write_atomic", "write_curve", "write_figure", "write_json"]
+           "new_figure", "read_curve", "stroke_axes", "write_atomic", "write_curve", "write_figure", "write_json"]
 
 CURVE_COLUMNS = ["step", "temperature", "load", "length", "strain_loaded", "strain_initial",
                  "stroke_percent", "rotation_deg", "newton_iterations"]
@@ -81,20 +81,17 @@ def _json_default(o):
 
 def plot_stroke(path: Path, curve: "pandas.DataFrame", title: str) -> None:
     """stroke.png: the heating step's stroke against temperature."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    stroke_axes(ax, curve, title)
+    fig = new_figure((5.5, 4))
+    stroke_axes(fig.subplots(), curve, title)
     write_figure(path, fig)
 
 
-def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "") -> None:
-    """Draw the heating step's stroke (%) against temperature (°C) on a matplotlib axes."""
+def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "", **style) -> None:
+    """Draw the heating step's stroke (%) against temperature (°C) on a matplotlib axes; style:
+    keyword arguments of Axes.plot (label, color, ...)."""
     heat = curve[(curve["step"] == 2) & curve["stroke_percent"].notna()]
-    ax.plot(heat["temperature"].to_numpy(), heat["stroke_percent"].to_numpy(), "o-", ms=3)
+    ax.plot(heat["temperature"].to_numpy(), heat["stroke_percent"].to_numpy(), "o-",
+            **{"ms": 3, **style})
     ax.set_xlabel("temperature (°C)")
     ax.set_ylabel("stroke (% contraction of the loaded length)")
     if title:
@@ -102,14 +99,22 @@ def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "") -> None:
     ax.grid(alpha=0.3)
 
 
-def write_figure(path: Path, fig) -> None:
-    """Save a matplotlib figure as PNG, atomically, and close it."""
-    import matplotlib.pyplot as plt
+def new_figure(size: tuple[float, float]):
+    """A matplotlib Figure drawn by the Agg canvas, outside pyplot: writing a result file
+    neither switches the caller's backend (a notebook's inline plots) nor opens a window."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def write_figure(path: Path, fig) -> None:
+    """Save a matplotlib figure as PNG, atomically."""
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
     write_atomic(path, buf.getvalue())
 
 

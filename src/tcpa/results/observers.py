@@ -40,8 +40,8 @@ class RunContext:
 
 class ResultWriter:
     """The result folder of `tcpa run`: config.resolved.toml at the start, curve.csv and the
-    fields after every increment, summary.json and stroke.png at the end (docs/model.md,
-    "Result files")."""
+    fields after every increment, summary.json and stroke.png at the end (docs/model.md, "The
+    library and the result files")."""
 
     def __init__(self, out_dir: str | Path, xdmf: bool = True, plot: bool = True):
         self.out = Path(out_dir)

@@ -1,6 +1,6 @@
 """A run's results as an object: the curve (DataFrame), the summary, the resolved config, the
 model and the final state, with the plot, the fields as meshio meshes, and saving to and loading
-from a result folder (docs/model.md, "Result files")."""
+from a result folder (docs/model.md, "The library and the result files")."""
 
 from __future__ import annotations
 
@@ -68,14 +68,14 @@ class Result:
         """The last increment's value of a curve column (NaN without increments)."""
         return float(self.curve[column].iloc[-1]) if len(self.curve) else math.nan
 
-    def plot(self, ax=None):
-        """Stroke (%) against temperature (°C) of the heating step, on ax (a new figure if
-        None). Returns the axes."""
+    def plot(self, ax=None, **style):
+        """Stroke (%) against temperature (°C) of the heating step, on ax (a new pyplot figure
+        if None); style: keyword arguments of Axes.plot (label, color, ...). Returns the axes."""
         if ax is None:
             import matplotlib.pyplot as plt
 
             _, ax = plt.subplots(figsize=(5.5, 4))
-        stroke_axes(ax, self.curve)
+        stroke_axes(ax, self.curve, **style)
         return ax
 
     def fields(self, final: bool = False):

@@ -10,7 +10,7 @@ import io
 import math
 from pathlib import Path
 
-from ..results import write_atomic, write_figure
+from ..results.files import new_figure, write_atomic, write_figure
 
 __all__ = ["write_outputs", "check_claims", "contraction", "contraction_at", "first_contact"]
 
@@ -227,12 +227,8 @@ def _claim_lines(claims) -> list[str]:
 
 
 def _plot(study, path: Path, curves: dict[str, list[dict]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    fig = new_figure((6, 4.2))
+    ax = fig.subplots()
     for name, rows in curves.items():
         heat = [r for r in rows if r["step"] == "2" and r.get(study.y, "") != ""]
         if not heat:

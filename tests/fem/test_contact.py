@@ -6,7 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from tcpa.fem.contact import QUAD8, QUAD9, TRI6, Contact, _shape, outer_surface, penalty_law
+from tcpa.fem.contact import Contact, outer_surface
+from tcpa.fem.contact.law import penalty_law
+from tcpa.fem.elements import FACE_KINDS, QUAD8, QUAD9, TRI6, element_type, face_shape
 from tcpa.geometry import Straight
 from tcpa.mesh import ElementBlock, swept_mesh
 
@@ -144,8 +146,8 @@ def _slide(c, nodes0, y):
 
 
 def _one_face_per_point(monkeypatch):
-    import tcpa.fem.contact as contact
-    monkeypatch.setattr(contact, "BLEND", 1e-9)  # a point takes its nearest face alone
+    import tcpa.fem.contact.pairing as pairing
+    monkeypatch.setattr(pairing, "BLEND", 1e-9)  # a point takes its nearest face alone
 
 
 def test_blended_faces_keep_the_force_smooth_across_a_kinked_edge(monkeypatch):
@@ -183,15 +185,31 @@ def test_face_shape_functions_are_nodal_and_their_derivatives_match_finite_diffe
     quad = [(-1, -1), (1, -1), (1, 1), (-1, 1), (0, -1), (1, 0), (0, 1), (-1, 0)]
     ref = {QUAD8: quad, QUAD9: quad + [(0, 0)],
            TRI6: [(0, 0), (1, 0), (0, 1), (0.5, 0), (0.5, 0.5), (0, 0.5)]}[kind]
-    assert np.allclose([_shape(kind, float(a), float(b), 0.0)[0] for a, b in ref], np.eye(len(ref)),
+    assert np.allclose([face_shape(kind, float(a), float(b), 0.0)[0] for a, b in ref], np.eye(len(ref)),
                        atol=1e-14)
     a, b, h = 0.23, 0.31, 1e-6
-    N, d, dd = _shape(kind, a, b, 0.0)
+    N, d, dd = face_shape(kind, a, b, 0.0)
     assert N.sum() == pytest.approx(1.0)
     for k, (da, db) in enumerate(((h, 0), (0, h))):
-        Np, dp, _ = _shape(kind, a + da, b + db, 0.0)
-        Nm, dm, _ = _shape(kind, a - da, b - db, 0.0)
+        Np, dp, _ = face_shape(kind, a + da, b + db, 0.0)
+        Nm, dm, _ = face_shape(kind, a - da, b - db, 0.0)
         assert np.allclose((Np - Nm) / (2 * h), d[:, k], atol=1e-8)
         second = (dp - dm) / (2 * h)  # ∂/∂ξ_k of (∂N/∂ξ, ∂N/∂η)
         assert np.allclose(second[:, 0], dd[:, 0 if k == 0 else 1], atol=1e-6)
         assert np.allclose(second[:, 1], dd[:, 1 if k == 0 else 2], atol=1e-6)
+
+
+@pytest.mark.parametrize("kind", [QUAD8, QUAD9, TRI6])
+def test_face_shape_functions_are_the_element_types_of_the_vandermonde_construction(kind):
+    # the closed form the contact kernels evaluate (numba) against tcpa.fem.elements' nodal basis
+    # of the face's polynomial space: values, first and second derivatives
+    et = element_type(FACE_KINDS[kind])
+    lo, hi = (-0.1, 1.1) if kind == TRI6 else (-1.2, 1.2)
+    pts = np.random.default_rng(7).uniform(lo, hi, (200, 2))
+    N_ref, dN_ref = et.shape(pts)
+    ddN_ref = et.second_derivatives(pts)
+    for q, (a, b) in enumerate(pts):
+        N, d, dd = face_shape(kind, a, b, 0.0)
+        assert np.abs(N - N_ref[q]).max() < 1e-13
+        assert np.abs(d - dN_ref[q]).max() < 1e-13
+        assert np.abs(dd - ddN_ref[q][:, [0, 0, 1], [0, 1, 1]]).max() < 1e-13

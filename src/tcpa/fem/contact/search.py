@@ -1,0 +1,51 @@
+"""Candidate (slave point, master face) pairs of a state (docs/model.md, "Contact between turns":
+Search).
+
+A k-d tree of the faces' current centres (rebuilt at every evaluation: the search follows the
+deformation) gives the face pairs whose bounding spheres come within the search distance, in both
+orders (every face is slave and master), less the pairs on one fiber closer than `exclusion` (mm
+of arc length), so that a face does not contact its neighbours. Every slave point of the slave
+face is then a candidate for the master face where it lies within the face's reach.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..elements import TRI6
+from .surface import ContactSurface
+
+__all__ = ["candidates"]
+
+
+def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusion: float,
+               search: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cand_pt, cand_face): slave point (index into pts, (nf·nq, 3) mm) and master face of each
+    candidate at nodal positions x (n, 3) mm; exclusion, search: mm (Contact)."""
+    s = surface
+    F = s.faces
+    xf = x[F]
+    centre = xf.mean(axis=1)
+    extent = np.linalg.norm(xf - centre[:, None, :], axis=2).max(axis=1)
+    nq = s.weight.shape[1]
+    pairs = cKDTree(centre).query_pairs(2.0 * extent.max() + search, output_type="ndarray")
+    pairs = np.vstack([pairs, pairs[:, ::-1]]) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+    a, b = pairs[:, 0], pairs[:, 1]
+    within = np.linalg.norm(centre[a] - centre[b], axis=1) <= extent[a] + extent[b] + search
+    keep = within & ((s.body[a] != s.body[b]) | (np.abs(s.arc[a] - s.arc[b]) > exclusion))
+    pairs = pairs[keep]
+    cand_pt = (pairs[:, 0][:, None] * nq + np.arange(nq)).ravel()
+    cand_face = np.repeat(pairs[:, 1], nq)
+    # within reach of the master face: inside its bounding sphere, and within `search` of its
+    # mean plane (plus the face's own bulge out of that plane)
+    if s.kind != TRI6:
+        nc = np.cross(xf[:, 2] - xf[:, 0], xf[:, 3] - xf[:, 1])
+    else:
+        nc = np.cross(xf[:, 1] - xf[:, 0], xf[:, 2] - xf[:, 0])
+    nc /= np.linalg.norm(nc, axis=1)[:, None]
+    bulge = np.abs(np.einsum("fak,fk->fa", xf - centre[:, None, :], nc)).max(axis=1)
+    rel = pts[cand_pt] - centre[cand_face]
+    close = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
+             & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
+    return cand_pt[close], cand_face[close]

@@ -1,4 +1,4 @@
-"""The paper's mesh kind (10-node tetrahedra from gmsh) against the swept mesh (issue 5)."""
+"""The paper's mesh kind (10-node tetrahedra from gmsh) against the swept mesh."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,6 @@
 """Fiber centerlines: the coil helix and its moving frame, and the closest-point projection.
 
-The helix (DESIGN §1) for handedness h = ±1: c(θ) = (R cos θ, h R sin θ, p θ / 2π), θ ∈ [0, 2πN].
+The helix (docs/model.md, "Geometry and mesh") for handedness h = ±1: c(θ) = (R cos θ, h R sin θ, p θ / 2π), θ ∈ [0, 2πN].
 All lengths in mm, angles in radians.
 """
 

@@ -109,7 +109,7 @@ def stiffness_from_compliance(S: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TransverselyIsotropic:
-    """Temperature-dependent fiber material (paper §2.1, DESIGN §3.1/§3.3).
+    """Temperature-dependent fiber material (paper §2.1; docs/model.md, "Material law").
 
     Attributes:
         E11, E22, G12: sigmoid laws (MPa).

@@ -1,4 +1,4 @@
-"""Local material frames of the twisted fiber (DESIGN §2) and their Voigt rotations.
+"""Local material frames of the twisted fiber (docs/model.md, "Material frames") and their Voigt rotations.
 
 At a material point X: c(θ*) is the closest centerline point, t the unit tangent there,
 e_ρ = (X - c)/ρ, e_φ = t × e_ρ. Twist (paper Eqn. 1): α(ρ) = atan(ρ / r_f · tan α_f).

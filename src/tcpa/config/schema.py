@@ -41,7 +41,7 @@ class Model(_Section):
 
     section_name = "model"
     kind: str = _f("coil", "what is modelled: 'coil' (the TCPA) or 'fiber' (the straight twisted "
-                   "precursor fiber, DESIGN §7)", ("choice", ["coil", "fiber"]))
+                   "precursor fiber, docs/model.md 'Mechanics')", ("choice", ["coil", "fiber"]))
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,8 @@ class Material(_Section):
     section_name = "material"
     preset: str = _f("nylon66", "fiber material preset", ("choice", ["nylon66"]))
     variant: str = _f("reference", "the paper's variants: 'reference' (= mat4), 'mat1'..'mat4' "
-                      "(isotropic / anisotropic elasticity and CTE), 'cte_a'..'cte_f' (DESIGN §3.3)",
+                      "(isotropic / anisotropic elasticity and CTE), 'cte_a'..'cte_f' (docs/model.md "
+                      "'Material law')",
                       ("choice", MATERIAL_VARIANTS))
     thermal_strain: str = _f("integral", "'integral' (ε = ∫α dT, default) or 'secant' "
                              "(ε = α(T)(T - T_ref) - α(T0)(T0 - T_ref), Abaqus' convention)",
@@ -204,7 +205,8 @@ class Contact(_Section):
 
     section_name = "contact"
     enabled: bool = _f(True, "frictionless penalty self-contact of the coil's fiber surface, so that "
-                       "heated turns close up instead of passing through each other (DESIGN §5; "
+                       "heated turns close up instead of passing through each other (docs/model.md "
+                       "'Contact between turns'; "
                        "the straight fiber has none)", ("bool",))
     penalty: float | None = _f(None, "N/mm³, penalty stiffness ε_N (default penalty_factor × E_min(T0) "
                                "/ h: E_min the fiber's smallest Young's modulus at T0, h the median "

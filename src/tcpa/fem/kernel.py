@@ -1,7 +1,7 @@
 """Compiled kernels: total-Lagrangian St Venant–Kirchhoff element forces and tangents, and the
 scatter of element arrays into the reduced (constrained) sparse system.
 
-Law at each quadrature point (DESIGN §4): F = I + ∂u/∂X, E = (FᵀF - I)/2,
+Law at each quadrature point (docs/model.md, "Material law"): F = I + ∂u/∂X, E = (FᵀF - I)/2,
 S = C : (E - E_th) with C (MPa) and E_th already rotated to the global frame (Voigt order
 11, 22, 33, 23, 13, 12, engineering shears). Internal force f_a = ∫ B_aᵀ S dV (N);
 tangent K_ab = ∫ (B_aᵀ C B_b + (∇N_a · S ∇N_b) I) dV (N/mm). The material part of an element's

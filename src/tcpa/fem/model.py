@@ -258,7 +258,7 @@ class CoilModel(SolidModel):
 class FiberModel(SolidModel):
     """The straight twisted precursor fiber along +z: bottom clamped, top rigid with its
     reference point on the axis, pulled along +z, its rotation about z free or held
-    (DESIGN §7). Curve columns: twist rate, axial strain, torque."""
+    (docs/model.md, "Mechanics"). Curve columns: twist rate, axial strain, torque."""
 
     kind: ClassVar[str] = "fiber"
     clamped_group: ClassVar[str] = "bottom"
@@ -354,7 +354,7 @@ def _quadrature(cfg: Config, centerline, mesh: FiberMesh):
 
 
 def build_contact(cfg: Config, mesh, centerline) -> Contact:
-    """The coil's self-contact (DESIGN §5) with the config's penalty, exclusion and search rules."""
+    """The coil's self-contact (docs/model.md, "Contact between turns") with the config's penalty, exclusion and search rules."""
     c, d = cfg.contact, cfg.geometry.fiber_diameter
     ends = np.concatenate([mesh.node_groups["top"], mesh.node_groups["bottom"]])
     surface = outer_surface(mesh.nodes, mesh.blocks, ends, mesh.node_param * centerline.speed)

@@ -1,5 +1,6 @@
 """The stroke–temperature curve in memory: an observer that records every converged increment
-and the DataFrame of curve.csv's columns built from its records (DESIGN §5)."""
+and the DataFrame of curve.csv's columns built from its records (the length and strains:
+docs/model.md, "Mechanics")."""
 
 from __future__ import annotations
 

@@ -9,8 +9,12 @@ import math
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas
 
 __all__ = ["CURVE_COLUMNS", "CONTACT_COLUMNS", "FIBER_COLUMNS", "INTEGER_COLUMNS", "plot_stroke",
            "new_figure", "read_curve", "stroke_axes", "write_atomic", "write_curve", "write_figure", "write_json"]

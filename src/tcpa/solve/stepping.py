@@ -1,5 +1,5 @@
-"""The isobaric test's two steps (DESIGN §5): ramp the load at T0, then ramp the temperature with
-the load held. Increments are cut back (halved) when Newton fails and grow back afterwards.
+"""The isobaric test's two steps (docs/model.md, "Solution procedure"): ramp the load at T0,
+then ramp the temperature with the load held. Increments are cut back (halved) when Newton fails and grow back afterwards.
 After every converged increment each observer's `on_increment(increment)` is called, in order:
 recording, writing files and printing progress are observers (`tcpa.results.observers`)."""
 
@@ -45,6 +45,13 @@ class Observer(Protocol):
 
 
 class StepFailure(RuntimeError):
+    """An increment that Newton could not converge even after the maximum cut-backs (or a run
+    past its time budget). step: 1 load, 2 heat; target: the increment's end ('T = 28');
+    status: Newton's last status. `tcpa.simulate` attaches the converged increments as
+    `result` (a tcpa.Result) before raising it."""
+
+    result = None
+
     def __init__(self, step: int, target: str, status: NewtonStatus):
         self.step, self.target, self.status = step, target, status
         last = status.residuals[-1] if status.residuals else float("nan")

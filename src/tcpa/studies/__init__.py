@@ -1,4 +1,4 @@
-"""Studies: a base case and its variants, each a set of config overrides (DESIGN §6).
+"""Studies: a base case and its variants, each a set of config overrides (docs/studies.md).
 
 A study is a TOML file: `[study]` (name, title, claims = which of the paper's claims the report
 checks, x / y = the curve.csv columns to plot), `[base]` (overrides of tcpa's default config, in
@@ -28,9 +28,12 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from ..config import ConfigError, config_from_dict, resolve
+
+if TYPE_CHECKING:
+    import pandas
 
 __all__ = ["STUDIES", "Study", "StudyResult", "Variant", "load_study", "run_studies", "run_study",
            "run_variant", "study", "study_text"]
@@ -279,7 +282,8 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
 # ----------------------------------------------------------------------------- library entry
 @dataclass(frozen=True)
 class StudyResult:
-    """What `tcpa.study` returns."""
+    """What `tcpa.study` returns: the study table (study.csv: temperatures °C, loads N, lengths
+    mm, strains, stroke %), the paper's claims it checked, and each variant's status."""
 
     name: str
     table: "pandas.DataFrame"  #: study.csv: one row per variant and increment

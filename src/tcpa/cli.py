@@ -26,7 +26,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("-o", "--output", default="model.inp", help="deck to write (default: model.inp)")
     st = sub.add_parser("study", help="run one of the paper's studies (or your own study file) in parallel")
     st.add_argument("name", help="validation, chirality, partitions, twist, anisotropy, cte, core-shell, "
-                    "all, or a study .toml file")
+                    "load_stroke, isometric, all, or a study .toml file")
     st.add_argument("-o", "--output", default="studies", help="output folder (default: ./studies)")
     st.add_argument("--show", action="store_true", help="print the study file and stop")
     st.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core, "
@@ -93,8 +93,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tcpa: interrupted; the converged increments are in {args.output}/", file=sys.stderr)
         return 130
     s = result.summary
-    print(f"tcpa: done in {s['timings_s']['total']:.1f} s; stroke at {cfg.loading.T_end:g} °C: "
-          f"{s['final']['stroke_percent']:.3f} %; results in {args.output}/")
+    heat = result.curve[result.curve["step"] == 2]
+    at = (f"force at {cfg.loading.T_end:g} °C: {float(heat['force'].iloc[-1]):.4g} N"
+          if cfg.loading.mode == "isometric"
+          else f"stroke at {cfg.loading.T_end:g} °C: {float(heat['stroke_percent'].iloc[-1]):.3f} %")
+    print(f"tcpa: done in {s['timings_s']['total']:.1f} s; {at}; results in {args.output}/")
     return 0
 
 

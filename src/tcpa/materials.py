@@ -27,7 +27,8 @@ __all__ = [
 NYLON66 = dict(E11_glassy=2390.0, E11_rubbery=250.0, E22_glassy=1290.0, E22_rubbery=75.0,
                G12_glassy=373.0, G12_rubbery=50.0, nu12=0.40, nu23=0.40, Tg=45.0, sigmoid_rate=0.1,
                alpha11=[-7.711e-4 * 1e-5, -4.941e-2 * 1e-5, -0.7591 * 1e-5],
-               alpha22=[8.288e-4 * 1e-5, 9.698e-2 * 1e-5, 14.08 * 1e-5])
+               alpha22=[8.288e-4 * 1e-5, 9.698e-2 * 1e-5, 14.08 * 1e-5],
+               density=1140.0)  # kg/m³ (docs/model.md, "Load modes")
 EPOXY = dict(E=1000.0, nu=0.35, alpha=3.5e-5)
 
 

@@ -18,6 +18,7 @@ from .config import Config, resolve, to_dict, to_toml
 from .fem.model import build_model
 from .results import (Checkpoint, Checkpointer, CurveRecorder, ProgressPrinter, Result, ResultWriter,
                       RunContext)
+from .results.performance import performance
 from .solve.linear import LinearSolver
 from .solve.newton import Timings
 from .solve.stepping import StepFailure, run_steps
@@ -142,6 +143,9 @@ def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, tim
         "length_initial_mm": recorder.L0,
         "length_loaded_mm": recorder.L_loaded,
         "peak_stroke_percent": float(heat["stroke_percent"].max()) if len(heat) else None,
+        "performance": performance(curve, cfg.loading.mode, cfg.loading.load, cfg.loading.T_end,
+                                   model.cross_section,
+                                   resolved.material.density * 1e-9 * model.cross_section * model.fiber_length),
         "final": _row(curve.iloc[-1]) if len(curve) else None,
         "increments": len(curve),
         "versions": versions(),

@@ -18,14 +18,15 @@ LEGACY = Path(__file__).parent.parent / "data" / "legacy_result"
 
 
 def _records():
-    return [dict(step=1, temperature=23.0, load=0.05, length=10.5, rotation_deg=0.0, newton_iterations=3),
-            dict(step=1, temperature=23.0, load=0.1, length=11.0, rotation_deg=-0.0, newton_iterations=2),
-            dict(step=2, temperature=30.0, load=0.1, length=9.9, rotation_deg=1.25, newton_iterations=4)]
+    return [dict(step=1, temperature=23.0, load=0.05, length=10.5, rotation_deg=0.0, newton_iterations=3, force=0.05),
+            dict(step=1, temperature=23.0, load=0.1, length=11.0, rotation_deg=-0.0, newton_iterations=2, force=0.1),
+            dict(step=2, temperature=30.0, load=0.1, length=9.9, rotation_deg=1.25, newton_iterations=4, force=0.1)]
 
 
 def test_curve_strains_and_stroke_follow_their_definitions():
-    df = curve_frame(_records(), (), L0=10.0, L_loaded=11.0)
+    df = curve_frame(_records(), (), L0=10.0, L_loaded=11.0, area=0.5)
     assert list(df["strain_initial"]) == pytest.approx([0.05, 0.1, -0.01])
+    assert list(df["stress"]) == pytest.approx([0.1, 0.2, 0.2])
     assert list(df["strain_loaded"]) == pytest.approx([-0.5 / 11, 0.0, -1.1 / 11])
     assert list(df["stroke_percent"]) == pytest.approx([50 / 11, 0.0, 10.0])
     assert df["step"].dtype == np.int64 and df["newton_iterations"].dtype == np.int64
@@ -39,8 +40,8 @@ def test_curve_csv_writes_integers_ten_digits_and_blanks(tmp_path):
     write_curve(tmp_path / "c.csv", df)
     lines = (tmp_path / "c.csv").read_text().splitlines()
     assert lines[0] == ("step,temperature,load,length,strain_loaded,strain_initial,stroke_percent,"
-                        "rotation_deg,newton_iterations,contact_force,contact_points,min_gap")
-    assert lines[1] == "1,23,0.05,10.5,,0.05,,0,3,0,2,"
+                        "rotation_deg,newton_iterations,force,stress,contact_force,contact_points,min_gap")
+    assert lines[1] == "1,23,0.05,10.5,,0.05,,0,3,0.05,0.05,0,2,"
     assert lines[3].split(",")[5] == "-0.01"  # 10 significant digits, not the float's repr
     back = read_curve(tmp_path / "c.csv")
     assert list(back.columns) == list(df.columns)
@@ -53,19 +54,30 @@ def test_a_legacy_folder_loads_and_its_positional_checkpoint_resumes(tmp_path):
     assert res.final("stroke_percent") == pytest.approx(1.466178131)
     assert res.state is not None and res.state.u.shape == (len(res.model.mesh.nodes), 3)
     # the checkpoint of an earlier version (one positional array of rows) resumes: the finished
-    # run continues with nothing to do and rewrites the same curve
+    # run continues with nothing to do and rewrites the same curve. Its key is that of the
+    # config as the earlier version wrote it; the config has gained keys since, so the key is
+    # set to today's for the same case (what a checkpoint of that layout would hold now).
     out = tmp_path / "again"
     shutil.copytree(LEGACY, out)
     cfg = load_config(LEGACY / "case.toml")
-    ck = Checkpoint.load(out / "checkpoint.npz", config_hash(resolve(cfg)))
+    key = config_hash(resolve(cfg))
+    with np.load(out / "checkpoint.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    assert "rows" in arrays and "curve.step" not in arrays  # the positional layout
+    arrays["key"] = np.array(key)
+    np.savez(out / "checkpoint.npz", **arrays)
+    ck = Checkpoint.load(out / "checkpoint.npz", key)
     assert ck.start == (2, 43.0) and len(ck.records) == 4 and ck.L_loaded == pytest.approx(2.407763563)
-    run(cfg, out, progress=False, resume=True)
-    assert (out / "curve.csv").read_text() == (LEGACY / "curve.csv").read_text()
+    res = run(cfg, out, progress=False, resume=True)
+    legacy = read_curve(LEGACY / "curve.csv")
+    write_curve(tmp_path / "common.csv", res.curve[list(legacy.columns)])
+    assert (tmp_path / "common.csv").read_text() == (LEGACY / "curve.csv").read_text()
+    assert res.curve["force"].tolist() == res.curve["load"].tolist()  # isotonic: the weight
 
 
 def test_a_checkpoint_of_another_config_is_refused(tmp_path):
     shutil.copy(LEGACY / "checkpoint.npz", tmp_path / "checkpoint.npz")
-    other = load_config(LEGACY / "case.toml").replace(**{"loading.T_end": 44.0})
+    other = load_config(LEGACY / "case.toml")  # the config has gained keys since it was written
     with pytest.raises(ResumeError, match="another configuration"):
         Checkpoint.load(tmp_path / "checkpoint.npz", config_hash(resolve(other)))
 
@@ -74,8 +86,10 @@ def test_a_checkpoint_of_another_config_is_refused(tmp_path):
 def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_path):
     cfg = load_config(LEGACY / "case.toml").replace(**{"output.xdmf": True})
     res = tcpa.simulate(cfg)
-    # the same numbers as the file-writing run of an earlier version (same config but xdmf)
-    write_curve(tmp_path / "mem.csv", res.curve)
+    # the same numbers as the file-writing run of an earlier version (same config but xdmf), in
+    # the columns it wrote
+    legacy = read_curve(LEGACY / "curve.csv")
+    write_curve(tmp_path / "mem.csv", res.curve[list(legacy.columns)])
     assert (tmp_path / "mem.csv").read_text() == (LEGACY / "curve.csv").read_text()
     res.save(tmp_path / "saved")
     run(cfg, tmp_path / "ran", progress=False)

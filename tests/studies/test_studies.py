@@ -75,3 +75,43 @@ def test_report_compares_again_before_the_coils_close(tmp_path):
     assert "**NOT REPRODUCED** — stroke grows with α_f: a20 +45.000 %, a42 +44.000 %" in head
     # at 50 °C: a20 15 % (between 40 and 60 °C), a42 30 %
     assert "**REPRODUCED** — stroke grows with α_f: a20 +15.000 %, a42 +30.000 %" in before
+
+
+def _perf_curve(folder, rows):
+    folder.mkdir(parents=True)
+    lines = ["step,temperature,load,length,strain_initial,stroke_percent,force"]
+    lines += [",".join(map(str, r)) for r in rows]
+    (folder / "curve.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_load_stroke_report_gives_work_against_load_and_its_peak(tmp_path):
+    study = load_study("load_stroke")
+    perf, results = {}, {}
+    for name, P, L_hot in (("P000mN", 0.0, 9.0), ("P100mN", 0.1, 9.0), ("P200mN", 0.2, 9.5),
+                           ("P300mN", 0.3, 10.5)):
+        _perf_curve(tmp_path / name, [(1, 23, P, 11.0, 0.1, 0, P), (2, 122, P, L_hot, 0.0, 0, P)])
+        work = P * (11.0 - L_hot)
+        results[name] = {"status": "done", "wall_s": 1.0, "summary": {"performance": {
+            "mode": "isotonic", "load_N": P, "length_loaded_mm": 11.0, "length_hot_mm": L_hot,
+            "work_mJ": work, "specific_work_J_per_kg": work * 1e-3 / 1e-5}}}
+    write_outputs(study, tmp_path, results, 1.0)
+    report = (tmp_path / "report.md").read_text()
+    assert "| P100mN | 0.1 | +18.1818 | 0.2 | 20 |" in report
+    assert "Peak work 0.3 mJ (30 J/kg) at 0.2 N (P200mN; between the lightest and heaviest)." in report
+    assert (tmp_path / "load_stroke.png").stat().st_size > 1000
+
+
+def test_isometric_report_gives_passive_and_peak_force(tmp_path):
+    study = load_study("isometric")
+    results = {}
+    for name, passive, peak in (("e00", 0.0, 0.2), ("e05", 0.5, 0.9)):
+        _perf_curve(tmp_path / name, [(1, 23, 0, 11.0, 0.05, 0, passive), (2, 80, 0, 11.0, 0.05, 0, peak)])
+        results[name] = {"status": "done", "wall_s": 1.0, "summary": {"performance": {
+            "mode": "isometric", "passive_force_N": passive, "peak_force_N": peak,
+            "peak_temperature_C": 80.0, "peak_blocked_force_N": peak - passive,
+            "peak_stress_MPa": peak / 0.785, "force_at_T_end_N": peak}}}
+    write_outputs(study, tmp_path, results, 1.0)
+    report = (tmp_path / "report.md").read_text()
+    assert "Metric: axial force on the held end (N)" in report
+    assert "| e05 | 0.5 | 0.9 | 80 | +0.4 | 1.146 | 0.9 |" in report
+    assert "| e05 | done | 1.0 | 80.0 | +0.9000 | – |" in report

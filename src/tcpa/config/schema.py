@@ -144,6 +144,8 @@ class Material(_Section):
                                      "+ c0 (preset [-7.711e-9, -4.941e-7, -7.591e-6])", ("poly",))
     alpha22: list[float] | None = _f(None, "1/°C, radial CTE polynomial [c2, c1, c0] "
                                      "(preset [8.288e-9, 9.698e-7, 1.408e-4])", ("poly",))
+    density: float | None = _f(None, "kg/m³, fiber density for the specific work (preset 1140, "
+                               "nylon 6,6: docs/model.md 'Load modes')", _POSITIVE)
     cte_data_range: list[float] = _f([-150.0, 100.0], "°C, [low, high] temperatures of the data the "
                                      "CTE fit rests on; outside it the fit is extrapolated (a "
                                      "warning, not an error)", ("range",))
@@ -163,11 +165,19 @@ class Core(_Section):
 
 @dataclass(frozen=True)
 class Loading(_Section):
-    """[loading]: the load step (N) and the heating step (°C)."""
+    """[loading]: the test: the load step (N, or the end's prestrain), the heating step (°C) and,
+    with cycle, the cooling step."""
 
     section_name = "loading"
+    mode: str = _f("isotonic", "'isotonic': the load hangs from the end at T0, then heating; "
+                   "'isometric': the end is pulled by `prestrain` at T0, then held at that length "
+                   "while heated (the force is computed; docs/model.md 'Load modes')",
+                   ("choice", ["isotonic", "isometric"]))
     load: float = _f(0.1, "N, axial force P at the reference point: coil: at the bottom end along -z; "
-                     "fiber: at the top end along +z (0 = free actuation)", real(0))
+                     "fiber: at the top end along +z (0 = free actuation; isotonic only)", real(0))
+    prestrain: float = _f(0.0, "isometric: the end's pull at T0 as a fraction of the initial length "
+                          "(0 = held at its free length), 0 <= prestrain < 1", real(0, 1, hi_open=True))
+    cycle: bool = _f(False, "add a cooling step back to T0 in the heating step's increments", ("bool",))
     T0: float = _f(23.0, "°C, initial, stress-free temperature", real(-273.15, lo_open=True))
     T_end: float = _f(122.0, "°C, final temperature of the heating step", real(-273.15, lo_open=True))
     temperature_step: float = _f(5.0, "°C, temperature increment of the heating step (> 0)", _POSITIVE)

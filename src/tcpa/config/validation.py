@@ -118,6 +118,12 @@ def check_config(cfg: Config) -> None:
     ld = cfg.loading
     if ld.T_end == ld.T0:
         raise ConfigError("loading.T_end", ld.T_end, f"must differ from loading.T0 = {ld.T0:g}")
+    if ld.mode == "isometric" and ld.load != 0.0:
+        raise ConfigError("loading.load", ld.load, "must be 0 with loading.mode = 'isometric' (the end "
+                          "is held at its length and the force computed; set loading.prestrain)")
+    if ld.mode == "isotonic" and ld.prestrain != 0.0:
+        raise ConfigError("loading.prestrain", ld.prestrain, "must be 0 with loading.mode = 'isotonic' "
+                          "(the load sets the length; use loading.mode = 'isometric')")
     if cfg.mesh.kind == "tet" and cfg.model.kind != "coil":
         raise ConfigError("mesh.kind", cfg.mesh.kind, "'tet' is available for model.kind = 'coil' only")
     if cfg.mesh.kind == "tet" and (cfg.geometry.turns * 4) % 1:

@@ -113,6 +113,32 @@ class SolidModel:
         """mm, distance between the end faces' centres along z: L0 + (±) u_z(reference point)."""
         return self.length + self.load_direction * float(state.u_ref[2])
 
+    def hold(self, state: State, shift: float) -> State:
+        """A copy of state with the end placed at the length L0 + shift (mm; isometric mode,
+        where the end's axial translation is a held DOF)."""
+        held = state.copy()
+        held.u_ref[2] = self.load_direction * shift
+        self.structure.apply_reference(held)
+        return held
+
+    def axial_force(self, P: float, evaluation: Assembled) -> float:
+        """N, the axial force on the end along the load direction: the load P where the end is
+        free to move, the support's reaction where its axial position is held (isometric)."""
+        if self.structure.fixed_ref[2]:
+            return P + self.load_direction * float(evaluation.reaction[2])
+        return P
+
+    @property
+    def cross_section(self) -> float:
+        """mm², the fiber's cross-section π r_f²."""
+        return math.pi * self.config.geometry.fiber_radius ** 2
+
+    @property
+    def fiber_length(self) -> float:
+        """mm, the fiber's length along its centreline (the helix's arc length for the coil)."""
+        c = self.centerline
+        return float(c.fiber_length if isinstance(c, Helix) else c.length)
+
     def rotation_deg(self, state) -> float:
         """degrees, the reference point's rotation about z."""
         return float(np.degrees(state.psi[2]))
@@ -223,6 +249,7 @@ class CoilModel(SolidModel):
             fixed[5] = True  # rotation about the coil axis
         else:
             fixed[[0, 1, 3, 4, 5]] = True  # linear guide: only u_z free
+        fixed[2] = cfg.loading.mode == "isometric"  # the end's axial position prescribed
         contact = build_contact(cfg, mesh, centerline) if cfg.contact.enabled else None
         structure = Structure(mesh.nodes, blocks, mesh.node_groups[cls.clamped_group],
                               mesh.node_groups[cls.rigid_group], centerline.point(0.0), fixed,
@@ -282,6 +309,7 @@ class FiberModel(SolidModel):
         fixed = np.zeros(6, dtype=bool)
         fixed[[0, 1, 3, 4]] = True  # by symmetry; u_z and (if free) the rotation about z remain
         fixed[5] = cfg.fiber.end_rotation == "fixed"
+        fixed[2] = cfg.loading.mode == "isometric"  # the end's axial position prescribed
         structure = Structure(mesh.nodes, blocks, mesh.node_groups[cls.clamped_group],
                               mesh.node_groups[cls.rigid_group], centerline.point(length), fixed,
                               cfg.material.thermal_measure == "gradient")  # no self-contact

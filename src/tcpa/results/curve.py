@@ -10,23 +10,29 @@ import numpy as np
 
 from .files import CURVE_COLUMNS, INTEGER_COLUMNS
 
-__all__ = ["CurveRecorder", "RECORD_COLUMNS", "curve_frame"]
+__all__ = ["CurveRecorder", "DERIVED_COLUMNS", "RECORD_COLUMNS", "curve_frame"]
 
 #: what is recorded per increment before the strains and the stroke are derived
-RECORD_COLUMNS = ("step", "temperature", "load", "length", "rotation_deg", "newton_iterations")
+RECORD_COLUMNS = ("step", "temperature", "load", "length", "rotation_deg", "newton_iterations",
+                  "force")
+#: the curve's columns derived from the records
+DERIVED_COLUMNS = ("strain_loaded", "strain_initial", "stroke_percent", "stress")
 
 
-def curve_frame(records: list[dict], extra: tuple[str, ...], L0: float, L_loaded: float | None):
+def curve_frame(records: list[dict], extra: tuple[str, ...], L0: float, L_loaded: float | None,
+                area: float = 1.0):
     """The curve as a DataFrame with curve.csv's columns: strain relative to the loaded state
     (length L_loaded at the end of step 1; NaN while it is unknown) and to the undeformed length
-    L0 (mm); stroke = contraction relative to the loaded state, in percent. extra: the model's
-    own columns, after the common ones."""
+    L0 (mm); stroke = contraction relative to the loaded state, in percent; stress = the axial
+    force (N) over the fiber's cross-section area (mm²), MPa. extra: the model's own columns,
+    after the common ones."""
     import pandas as pd
 
     columns = CURVE_COLUMNS + list(extra)
     df = pd.DataFrame.from_records(records, columns=list(RECORD_COLUMNS) + list(extra))
     length = df["length"].to_numpy(dtype=float)
     df["strain_initial"] = (length - L0) / L0
+    df["stress"] = df["force"].to_numpy(dtype=float) / area
     if L_loaded is None:
         df["strain_loaded"] = np.nan
         df["stroke_percent"] = np.nan
@@ -66,11 +72,11 @@ class CurveRecorder:
         extra, point_data = self.model.measures(state, inc.evaluation)
         rec = dict(step=inc.step, temperature=inc.temperature, load=inc.load, length=length,
                    rotation_deg=self.model.rotation_deg(state),
-                   newton_iterations=inc.status.iterations)
+                   newton_iterations=inc.status.iterations,
+                   force=self.model.axial_force(inc.load, inc.evaluation))
         rec.update({c: extra.get(c, math.nan) for c in self.extra})
         self.records.append(rec)
-        load = self.model.config.loading.load
-        if inc.step == 1 and abs(inc.load - load) <= 1e-12 * max(load, 1.0) and self.L_loaded is None:
+        if inc.step == 1 and inc.value == 1.0 and self.L_loaded is None:  # the load step's end
             self.L_loaded = length
         self.point_data = point_data
         if self.keep_fields:
@@ -80,4 +86,4 @@ class CurveRecorder:
     def curve(self):
         """The curve so far as a DataFrame (curve.csv's columns, NaN where a value does not
         apply)."""
-        return curve_frame(self.records, self.extra, self.L0, self.L_loaded)
+        return curve_frame(self.records, self.extra, self.L0, self.L_loaded, self.model.cross_section)

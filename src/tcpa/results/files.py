@@ -20,7 +20,7 @@ __all__ = ["CURVE_COLUMNS", "CONTACT_COLUMNS", "FIBER_COLUMNS", "INTEGER_COLUMNS
            "new_figure", "read_curve", "stroke_axes", "write_atomic", "write_curve", "write_figure", "write_json"]
 
 CURVE_COLUMNS = ["step", "temperature", "load", "length", "strain_loaded", "strain_initial",
-                 "stroke_percent", "rotation_deg", "newton_iterations"]
+                 "stroke_percent", "rotation_deg", "newton_iterations", "force", "stress"]
 FIBER_COLUMNS = ["twist_rate", "axial_strain", "torque"]  #: rad/mm, -, N·mm (kind = "fiber")
 CONTACT_COLUMNS = ["contact_force", "contact_points", "min_gap"]  #: N, -, mm (contact enabled)
 INTEGER_COLUMNS = frozenset({"step", "newton_iterations", "contact_points"})
@@ -83,21 +83,37 @@ def _json_default(o):
     raise TypeError(type(o))
 
 
-def plot_stroke(path: Path, curve: "pandas.DataFrame", title: str) -> None:
-    """stroke.png: the heating step's stroke against temperature."""
+def plot_stroke(path: Path, curve: "pandas.DataFrame", title: str, mode: str = "isotonic") -> None:
+    """stroke.png: the stroke (isotonic) or the blocked force (isometric) against temperature,
+    heating and cooling branches apart."""
     fig = new_figure((5.5, 4))
-    stroke_axes(fig.subplots(), curve, title)
+    stroke_axes(fig.subplots(), curve, title, mode=mode)
     write_figure(path, fig)
 
 
-def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "", **style) -> None:
-    """Draw the heating step's stroke (%) against temperature (°C) on a matplotlib axes; style:
-    keyword arguments of Axes.plot (label, color, ...)."""
-    heat = curve[(curve["step"] == 2) & curve["stroke_percent"].notna()]
-    ax.plot(heat["temperature"].to_numpy(), heat["stroke_percent"].to_numpy(), "o-",
-            **{"ms": 3, **style})
+_BRANCHES = {2: ("heating", "o-"), 3: ("cooling", "s--")}
+
+
+def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "", mode: str = "isotonic",
+                **style) -> None:
+    """Draw the stroke (%; isotonic) or the axial force (N; isometric) against temperature (°C)
+    on a matplotlib axes, the heating branch and, where the test cools back, the cooling branch;
+    style: keyword arguments of Axes.plot (label, color, ...)."""
+    y = "force" if mode == "isometric" else "stroke_percent"
+    cooled = bool((curve["step"] == 3).any())
+    for step, (name, fmt) in _BRANCHES.items():
+        branch = curve[(curve["step"] == step) & curve[y].notna()]
+        if not len(branch):
+            continue
+        kw = {"ms": 3, **style}
+        if cooled:
+            kw["label"] = f"{style['label']}, {name}" if "label" in style else name
+        ax.plot(branch["temperature"].to_numpy(), branch[y].to_numpy(), fmt, **kw)
     ax.set_xlabel("temperature (°C)")
-    ax.set_ylabel("stroke (% contraction of the loaded length)")
+    ax.set_ylabel("axial force on the held end (N)" if mode == "isometric"
+                  else "stroke (% contraction of the loaded length)")
+    if cooled:
+        ax.legend(fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)

@@ -87,9 +87,11 @@ class ResultWriter:
         if self.plot and len(heat):
             cfg = result.config
             g, ld = cfg.geometry, cfg.loading
+            test = (f"P {ld.load:g} N" if ld.mode == "isotonic"
+                    else f"isometric, prestrain {100 * ld.prestrain:g} %")
             plot_stroke(self.out / "stroke.png", result.curve,
                         f"D {g.coil_diameter:g}, d {g.fiber_diameter:g}, p {g.pitch:g} mm, "
-                        f"α_f {cfg.twist.surface_angle:g}°, {cfg.twist.chirality}, P {ld.load:g} N")
+                        f"α_f {cfg.twist.surface_angle:g}°, {cfg.twist.chirality}, {test}", ld.mode)
 
 
 @dataclass
@@ -114,16 +116,18 @@ class Checkpoint:
             raise ResumeError(f"{path} belongs to another configuration or code version; "
                               "run without --resume (or into another folder)")
         if "rows" in ck:  # the positional layout of earlier versions
-            names = list(RECORD_COLUMNS) + ["twist_rate", "axial_strain", "torque",
-                                            "contact_force", "contact_points", "min_gap"]
+            names = ["step", "temperature", "load", "length", "rotation_deg", "newton_iterations",
+                     "twist_rate", "axial_strain", "torque", "contact_force", "contact_points", "min_gap"]
             rows = ck["rows"].reshape(-1, len(names))
             table = {n: rows[:, i] for i, n in enumerate(names)}
         else:
             names = [k.removeprefix("curve.") for k in ck if k.startswith("curve.")]
             table = {n: ck[f"curve.{n}"] for n in names}
+        if "force" not in table:  # earlier versions ran isotonic tests only: the force is the load
+            table["force"] = table["load"]
         n = len(table["step"])
         records = [{c: (int(table[c][i]) if c in ("step", "newton_iterations") else float(table[c][i]))
-                    for c in names} for i in range(n)]
+                    for c in table} for i in range(n)]
         L = ck["L_loaded"]
         previous = None
         if "prev_u" in ck:
@@ -144,15 +148,20 @@ class Checkpointer:
         self.run = run
 
     def on_increment(self, inc) -> None:
-        save_checkpoint(self.path, self.run.key, self.run.recorder, inc, self.with_fields)
+        rec = self.run.recorder
+        save_checkpoint(self.path, self.run.key, rec.records, rec.extra, rec.L_loaded, inc,
+                        self.with_fields)
 
 
-def save_checkpoint(path: Path, key: str, recorder: CurveRecorder, inc, with_fields: bool) -> None:
-    records = recorder.records
+def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str, ...],
+                    L_loaded: float | None, inc, with_fields: bool) -> None:
+    """checkpoint.npz of a converged increment: the curve's records by column (the common ones
+    and the model's extra), the loaded length (mm), where the steps stand, the state and the
+    predictor's previous state."""
     arrays = {f"curve.{c}": np.array([r[c] for r in records], dtype=float)
-              for c in list(RECORD_COLUMNS) + list(recorder.extra)}
+              for c in list(RECORD_COLUMNS) + list(extra)}
     state = inc.state
-    arrays.update(key=np.array(key), L_loaded=np.array([] if recorder.L_loaded is None else [recorder.L_loaded]),
+    arrays.update(key=np.array(key), L_loaded=np.array([] if L_loaded is None else [L_loaded]),
                   step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
                   psi=state.psi, n_fields=np.array(len(records) if with_fields else 0))
     if inc.previous is not None:
@@ -175,6 +184,8 @@ class ProgressPrinter:
     def on_increment(self, inc) -> None:
         d = self.run.recorder.curve().iloc[-1]
         stroke = f"{d['stroke_percent']:7.3f} %" if d["stroke_percent"] == d["stroke_percent"] else "    –    "
-        self.write(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  P = {inc.load:.4g} N  "
+        force = (f"F = {d['force']:.4g} N" if self.run.config.loading.mode == "isometric"
+                 else f"P = {inc.load:.4g} N")
+        self.write(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  {force}  "
                    f"L = {d['length']:.5f} mm  stroke {stroke}  Newton {inc.status.iterations:2d}  "
                    f"[{time.perf_counter() - self.run.started:6.1f} s]")

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config
-from .files import INTEGER_COLUMNS, read_curve, stroke_axes, write_curve
+from .curve import DERIVED_COLUMNS
+from .files import CURVE_COLUMNS, INTEGER_COLUMNS, read_curve, stroke_axes, write_curve
 from .xdmf import meshio_module, read_fields
 
 __all__ = ["Result", "load"]
@@ -69,13 +70,14 @@ class Result:
         return float(self.curve[column].iloc[-1]) if len(self.curve) else math.nan
 
     def plot(self, ax=None, **style):
-        """Stroke (%) against temperature (°C) of the heating step, on ax (a new pyplot figure
-        if None); style: keyword arguments of Axes.plot (label, color, ...). Returns the axes."""
+        """Stroke (%; isotonic) or the held end's force (N; isometric) against temperature (°C),
+        heating and cooling branches apart, on ax (a new pyplot figure if None); style: keyword
+        arguments of Axes.plot (label, color, ...). Returns the axes."""
         if ax is None:
             import matplotlib.pyplot as plt
 
             _, ax = plt.subplots(figsize=(5.5, 4))
-        stroke_axes(ax, self.curve, **style)
+        stroke_axes(ax, self.curve, mode=self.config.loading.mode, **style)
         return ax
 
     def fields(self, final: bool = False):
@@ -125,23 +127,16 @@ class Result:
                     shutil.copy2(self._folder / name, out / name)
         writer.finish(self)
         if self._last is not None and self._history is not None:
-            from .curve import CurveRecorder
-
-            rec = CurveRecorder.__new__(CurveRecorder)
-            rec.records = _records(self.curve)
-            rec.extra = tuple(c for c in self.curve.columns if c not in _COMMON)
-            rec.L_loaded = self.summary.get("length_loaded_mm")
-            save_checkpoint(out / "checkpoint.npz", self._key, rec, self._last,
+            extra = tuple(c for c in self.curve.columns if c not in CURVE_COLUMNS)
+            save_checkpoint(out / "checkpoint.npz", self._key, _records(self.curve), extra,
+                            self.summary.get("length_loaded_mm"), self._last,
                             self.config.output.xdmf and len(self._history) == len(self.curve))
         return out
 
 
-_COMMON = ("step", "temperature", "load", "length", "strain_loaded", "strain_initial",
-           "stroke_percent", "rotation_deg", "newton_iterations")
-
-
 def _records(curve) -> list[dict]:
-    cols = [c for c in curve.columns if c not in ("strain_loaded", "strain_initial", "stroke_percent")]
+    """The curve's rows as the recorder's records (the derived columns left out)."""
+    cols = [c for c in curve.columns if c not in DERIVED_COLUMNS]
     return [{c: (int(v) if c in INTEGER_COLUMNS and c != "contact_points" else float(v))
              for c, v in zip(cols, row)} for row in curve[cols].itertuples(index=False)]
 

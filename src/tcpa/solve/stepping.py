@@ -73,12 +73,17 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
               previous: tuple[float, State] | None = None,
               solver: LinearSolver | None = None, timings: Timings | None = None,
               deadline: float | None = None) -> State:
-    """Run both steps, calling every observer's on_increment(increment) after every converged
-    increment. Returns the final state.
+    """Run the steps of the config's test, calling every observer's on_increment(increment)
+    after every converged increment. Returns the final state.
+
+    Step 1 at T0: the load ramped to loading.load (isotonic) or the end pulled to
+    loading.prestrain × L0 with its axial position held (isometric); step 2: heating to T_end
+    with that load, or that length, held; step 3 (loading.cycle): cooling back to T0 in the
+    same increments.
 
     start = (step, value) and previous resume after a converged increment: value is the load
-    factor in step 1 or the temperature in step 2. deadline (time.monotonic() seconds): past it,
-    the next increment attempt raises StepFailure (the converged increments stand).
+    factor in step 1 or the temperature in steps 2 and 3. deadline (time.monotonic() seconds):
+    past it, the next increment attempt raises StepFailure (the converged increments stand).
     """
     cfg = model.config
     ld, opts = cfg.loading, cfg.solver
@@ -86,7 +91,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
     timings = timings if timings is not None else Timings()
     state = state or model.initial_state()
 
-    def ramp(step: int, x0: float, targets: list[float], T_of, P_of, previous):
+    def ramp(step: int, x0: float, targets: list[float], T_of, P_of, shift_of, previous):
         nonlocal state
         x = x0
         for target in targets:
@@ -97,8 +102,9 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                 if abs(dx) >= abs(target - x) * (1 - 1e-9):
                     dx = target - x
                 x_new = x + dx
-                T, P = T_of(x_new), P_of(x_new)
+                T, P, shift = T_of(x_new), P_of(x_new), shift_of(x_new)
                 problem = model.problem(T, P)
+                held = state if shift is None else model.hold(state, shift)
                 new, status = None, None
                 if deadline is not None and time.monotonic() > deadline:
                     raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
@@ -108,10 +114,12 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     # touch (the path then bends where contact points open and close), nor if
                     # the guess would push them through each other
                     guess = model.extrapolate(state, previous[1], dx / (x - previous[0]))
+                    if shift is not None:
+                        guess = model.hold(guess, shift)
                     if not model.penetrates(guess):
                         new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
-                    new, status = newton(problem, state, opts, solver, timings)
+                    new, status = newton(problem, held, opts, solver, timings)
                 if status.converged:
                     previous = (x, state)
                     state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
@@ -130,11 +138,23 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
         return x
 
     step0, value0 = start if start is not None else (1, 0.0)
+    load = lambda x: ld.load  # noqa: E731
+    if ld.mode == "isometric":  # the end's length change (mm): ramped in step 1, then held
+        pull = ld.prestrain * model.length
+        shift_1, shift = (lambda lam: lam * pull), (lambda x: pull)
+    else:
+        shift_1 = shift = lambda x: None  # noqa: E731
     if step0 == 1:
         lam_targets = [t for t in schedule(0.0, 1.0, 1.0 / ld.load_increments) if t > value0 + 1e-12]
-        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load, previous)
-        value0, previous = ld.T0, None
-    T_targets = [t for t in schedule(ld.T0, ld.T_end, ld.temperature_step)
-                 if (t - value0) * np.sign(ld.T_end - ld.T0) > 1e-9]
-    ramp(2, value0, T_targets, lambda T: T, lambda T: ld.load, previous)
+        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load, shift_1, previous)
+        step0, value0, previous = 2, ld.T0, None
+    if step0 == 2:
+        T_targets = [t for t in schedule(ld.T0, ld.T_end, ld.temperature_step)
+                     if (t - value0) * np.sign(ld.T_end - ld.T0) > 1e-9]
+        ramp(2, value0, T_targets, lambda T: T, load, shift, previous)
+        step0, value0, previous = 3, ld.T_end, None
+    if ld.cycle:
+        T_targets = [t for t in schedule(ld.T_end, ld.T0, ld.temperature_step)
+                     if (t - value0) * np.sign(ld.T0 - ld.T_end) > 1e-9]
+        ramp(3, value0, T_targets, lambda T: T, load, shift, previous)
     return state

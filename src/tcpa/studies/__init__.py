@@ -38,7 +38,8 @@ if TYPE_CHECKING:
 __all__ = ["STUDIES", "Study", "StudyResult", "Variant", "load_study", "run_studies", "run_study",
            "run_variant", "study", "study_text"]
 
-STUDIES = ["validation", "chirality", "partitions", "twist", "anisotropy", "cte", "core-shell"]
+STUDIES = ["validation", "chirality", "partitions", "twist", "anisotropy", "cte", "core-shell",
+           "load_stroke", "isometric"]
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 
 
@@ -290,6 +291,16 @@ class StudyResult:
     claims: list[tuple[str, bool | None, str]]  #: (claim, reproduced (None: not checked), numbers)
     variants: dict[str, dict]  #: per variant: status ('done', 'reused', 'resumed', 'failed'), wall_s, ...
     folder: Path  #: where the variants' run folders, study.csv, study.png and report.md are
+
+    @property
+    def performance(self) -> "pandas.DataFrame":
+        """One row per variant: its summary's performance figures (work and specific work of
+        an isotonic test, passive and peak force of an isometric one; docs/model.md, "Load
+        modes")."""
+        import pandas as pd
+
+        rows = {n: (r.get("summary") or {}).get("performance") or {} for n, r in self.variants.items()}
+        return pd.DataFrame.from_dict(rows, orient="index")
 
     @property
     def failed(self) -> list[str]:

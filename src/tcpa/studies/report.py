@@ -15,7 +15,7 @@ from ..results.files import new_figure, write_atomic, write_figure
 __all__ = ["write_outputs", "check_claims", "contraction", "contraction_at", "first_contact"]
 
 COLUMNS = ["variant", "step", "temperature", "load", "length", "strain_initial", "strain_loaded",
-           "stroke_percent"]
+           "stroke_percent", "force", "stress"]
 
 
 def _read(path: Path) -> list[dict]:
@@ -35,10 +35,20 @@ def contraction(rows: list[dict], y: str) -> float:
 
 
 def _value(row: dict, y: str) -> float:
-    """One curve row's contraction (%), as `contraction` defines it; NaN where the column is empty."""
+    """One curve row's metric, as `contraction` defines it (a strain column: -100 × the strain
+    relative to the undeformed coil, %; another column: its value); NaN where it is empty."""
     if row.get(y, "") == "":
         return math.nan
-    return float(row[y]) if y == "stroke_percent" else -100.0 * float(row["strain_initial"])
+    return -100.0 * float(row["strain_initial"]) if y.startswith("strain") else float(row[y])
+
+
+def _metric(y: str) -> tuple[str, str]:
+    """(the metric's description, its table header) for a study's y column."""
+    if y == "stroke_percent":
+        return "stroke (% contraction of the loaded length)", "contraction (%)"
+    if y == "force":
+        return "axial force on the held end (N)", "force (N)"
+    return "contraction (% of the undeformed length)", "contraction (%)"
 
 
 def _heating(rows: list[dict], y: str) -> tuple[list[float], list[float]]:
@@ -174,11 +184,10 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> l
     write_atomic(root / "study.csv", buf.getvalue())
     _plot(study, root / "study.png", curves)
     c = {name: contraction(rows, study.y) for name, rows in curves.items() if rows}
-    metric = ("stroke (% contraction of the loaded length)" if study.y == "stroke_percent"
-              else "contraction (% of the undeformed length)")
+    metric, header = _metric(study.y)
     lines = [f"# Study `{study.name}`: {study.title}", "",
              f"Wall time {wall:.1f} s. Metric: {metric} at the last heating increment.", "",
-             "| variant | status | wall (s, of the run that made it) | T max (°C) | contraction (%) | turns touch at (°C) |",
+             f"| variant | status | wall (s, of the run that made it) | T max (°C) | {header} | turns touch at (°C) |",
              "|---|---|---|---|---|---|"]
     touch = {name: first_contact(rows) for name, rows in curves.items() if rows}
     for name, res in results.items():
@@ -194,6 +203,13 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> l
     if failed:
         lines += ["", "Failed variants (their converged increments are in their folders):"]
         lines += [f"- {n}: {results[n].get('error', '')}" for n in failed]
+    perf = {name: (res.get("summary") or {}).get("performance") for name, res in results.items()}
+    perf = {n: p for n, p in perf.items() if p}
+    if perf and all(p["mode"] == "isotonic" for p in perf.values()) and len({p["load_N"] for p in perf.values()}) > 1:
+        lines += _load_stroke(perf)
+        _plot_load_stroke(study, root / "load_stroke.png", perf)
+    elif perf and all(p["mode"] == "isometric" for p in perf.values()):
+        lines += _isometric(perf)
     lines += ["", "## The paper's claims", ""]
     claims = check_claims(study.claims, c, curves, study.y)
     checked = list(claims)
@@ -234,12 +250,63 @@ def _plot(study, path: Path, curves: dict[str, list[dict]]) -> None:
         if not heat:
             continue
         x = [float(r[study.x]) for r in heat]
-        y = [float(r[study.y]) * (1.0 if study.y == "stroke_percent" else 100.0) for r in heat]
+        y = [float(r[study.y]) * (100.0 if study.y.startswith("strain") else 1.0) for r in heat]
         ax.plot(x, y, "o-", ms=2.5, label=name)
     ax.set_xlabel("temperature (°C)" if study.x == "temperature" else study.x)
     ax.set_ylabel("stroke (% of loaded length)" if study.y == "stroke_percent"
-                  else f"{study.y} (%)")
+                  else f"{study.y} (%)" if study.y.startswith("strain") else _metric(study.y)[0])
     ax.set_title(study.title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    write_figure(path, fig)
+
+
+def _load_stroke(perf: dict[str, dict]) -> list[str]:
+    """report.md's load–stroke section: per load the stroke, the work against the load and the
+    specific work, and the load of peak work (docs/model.md, "Load modes")."""
+    rows = sorted(perf.items(), key=lambda kv: kv[1]["load_N"])
+    lines = ["", "## Load, stroke and work (at the last heating increment)", "",
+             "| variant | load (N) | stroke (%) | work (mJ) | specific work (J/kg) |", "|---|---|---|---|---|"]
+    for name, p in rows:
+        stroke = 100.0 * (p["length_loaded_mm"] - p["length_hot_mm"]) / p["length_loaded_mm"]
+        lines.append(f"| {name} | {p['load_N']:g} | {stroke:+.4f} | {p['work_mJ']:.5g} | "
+                     f"{p['specific_work_J_per_kg']:.5g} |")
+    best_name, best = max(rows, key=lambda kv: kv[1]["work_mJ"])
+    where = ("the heaviest load studied: the peak may lie beyond it" if best is rows[-1][1]
+             else "the lightest load studied" if best is rows[0][1] else "between the lightest and heaviest")
+    lines += ["", f"Peak work {best['work_mJ']:.5g} mJ ({best['specific_work_J_per_kg']:.5g} J/kg) at "
+              f"{best['load_N']:g} N ({best_name}; {where})."]
+    return lines
+
+
+def _isometric(perf: dict[str, dict]) -> list[str]:
+    """report.md's isometric section: passive force at T0 and the peak force on heating."""
+    lines = ["", "## Blocked force", "",
+             "| variant | passive force at T0 (N) | peak force (N) | at (°C) | peak blocked force (N) | "
+             "peak stress (MPa) | force at T max (N) |", "|---|---|---|---|---|---|---|"]
+    for name, p in perf.items():
+        if "peak_force_N" not in p:
+            lines.append(f"| {name} | {p['passive_force_N']:.5g} | – | – | – | – | – |")
+            continue
+        lines.append(f"| {name} | {p['passive_force_N']:.5g} | {p['peak_force_N']:.5g} | "
+                     f"{p['peak_temperature_C']:g} | {p['peak_blocked_force_N']:+.5g} | "
+                     f"{p['peak_stress_MPa']:.4g} | {p['force_at_T_end_N']:.5g} |")
+    return lines
+
+
+def _plot_load_stroke(study, path: Path, perf: dict[str, dict]) -> None:
+    """load_stroke.png: stroke (%) and work (mJ) at the last heating increment against the load."""
+    rows = sorted(perf.values(), key=lambda p: p["load_N"])
+    P = [p["load_N"] for p in rows]
+    stroke = [100.0 * (p["length_loaded_mm"] - p["length_hot_mm"]) / p["length_loaded_mm"] for p in rows]
+    fig = new_figure((6, 4.2))
+    ax = fig.subplots()
+    ax.plot(P, stroke, "o-", ms=3, color="tab:blue")
+    ax.set_xlabel("load (N)")
+    ax.set_ylabel("stroke (% of loaded length)", color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.plot(P, [p["work_mJ"] for p in rows], "s--", ms=3, color="tab:red")
+    ax2.set_ylabel("work against the load (mJ)", color="tab:red")
+    ax.set_title(study.title, fontsize=9)
+    ax.grid(alpha=0.3)
     write_figure(path, fig)

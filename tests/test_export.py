@@ -432,3 +432,12 @@ def test_check_exportable_refuses_hex27(tmp_path):
                                   {"mesh": {"orientation": "point"}}, {"model": {"kind": "fiber"}}])
 def test_check_exportable_accepts_hex20(over):
     assert check_exportable(config_from_dict(_merge(COIL, **over))) is None
+
+
+@pytest.mark.parametrize("changes,key", [({"model": {"kind": "periodic"}, "contact": {"enabled": False}}, "model.kind"),
+                                         ({"loading": {"mode": "isometric", "load": 0.0}}, "loading.mode"),
+                                         ({"loading": {"cycle": True}}, "loading.cycle")])
+def test_what_the_deck_cannot_hold_is_refused(changes, key):
+    with pytest.raises(ConfigError) as exc:
+        check_exportable(config_from_dict(changes))
+    assert exc.value.key == key

@@ -59,6 +59,15 @@ def check_exportable(cfg: Config) -> None:
     if cfg.mesh.element != "hex20":
         raise ConfigError("mesh.element", cfg.mesh.element, "must be 'hex20' for export-inp: "
                           "CalculiX has no 27-node hexahedron or 18-node wedge")
+    if cfg.model.kind == "periodic":
+        raise ConfigError("model.kind", cfg.model.kind, "cannot be exported: the deck has no "
+                          "screw-periodic constraint (export the coil or the fiber)")
+    if cfg.loading.mode != "isotonic":
+        raise ConfigError("loading.mode", cfg.loading.mode, "must be 'isotonic' for export-inp (the "
+                          "deck applies the load; a held end is not written)")
+    if cfg.loading.cycle:
+        raise ConfigError("loading.cycle", True, "must be false for export-inp (the deck has the "
+                          "load and heating steps only)")
 
 
 def write_inp(model: CoilModel, path: str | Path) -> Path:

@@ -11,6 +11,7 @@ from typing import Any
 
 from . import tomlio
 from .schema import (SECTIONS, Contact, Core, Fiber, Geometry, Loading, Material, Mesh, Model, Output,
+                     Periodic,
                      Solver, Twist)
 from .validation import ConfigError, check_config
 
@@ -35,6 +36,7 @@ class Config:
 
     model: Model = field(default_factory=Model)
     fiber: Fiber = field(default_factory=Fiber)
+    periodic: Periodic = field(default_factory=Periodic)
     geometry: Geometry = field(default_factory=Geometry)
     twist: Twist = field(default_factory=Twist)
     material: Material = field(default_factory=Material)

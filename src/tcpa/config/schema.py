@@ -11,7 +11,7 @@ from typing import Any
 from .validation import check_fields, real
 
 __all__ = ["Model", "Fiber", "Geometry", "Twist", "Material", "Core", "Loading", "Mesh", "Contact",
-           "Solver", "Output", "SECTIONS", "MATERIAL_VARIANTS"]
+           "Solver", "Output", "Periodic", "SECTIONS", "MATERIAL_VARIANTS"]
 
 
 def _f(default: Any, doc: str, rule: tuple) -> Any:
@@ -40,8 +40,10 @@ class Model(_Section):
     """[model]: what is modelled."""
 
     section_name = "model"
-    kind: str = _f("coil", "what is modelled: 'coil' (the TCPA) or 'fiber' (the straight twisted "
-                   "precursor fiber, docs/model.md 'Mechanics')", ("choice", ["coil", "fiber"]))
+    kind: str = _f("coil", "what is modelled: 'coil' (the TCPA), 'fiber' (the straight twisted "
+                   "precursor fiber, docs/model.md 'Mechanics') or 'periodic' (a screw-periodic cell "
+                   "of an infinitely long coil, docs/model.md 'The helical-periodic cell')",
+                   ("choice", ["coil", "fiber", "periodic"]))
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,15 @@ class Fiber(_Section):
     end_rotation: str = _f("free", "top end's rotation about the fiber axis: 'free' (torsional "
                            "actuation) or 'fixed' (blocked torque)", ("choice", ["free", "fixed"]))
     layers: int = _f(40, "element layers along the fiber", ("int", 2, 4096))
+
+
+@dataclass(frozen=True)
+class Periodic(_Section):
+    """[periodic]: the helical-periodic cell (model.kind = 'periodic')."""
+
+    section_name = "periodic"
+    angle: float = _f(45.0, "degrees of coil arc the cell spans (its element layers: per_turn × "
+                      "angle / 360, at least one)", real(0, 180, lo_open=True))
 
 
 @dataclass(frozen=True)
@@ -262,4 +273,4 @@ class Output(_Section):
 
 
 SECTIONS: dict[str, type] = {cls.section_name: cls for cls in (
-    Model, Fiber, Geometry, Twist, Material, Core, Loading, Mesh, Contact, Solver, Output)}
+    Model, Fiber, Periodic, Geometry, Twist, Material, Core, Loading, Mesh, Contact, Solver, Output)}

@@ -108,8 +108,10 @@ def check_fields(section: Any) -> None:
 def check_config(cfg: Config) -> None:
     """The rules that tie sections together (geometry, mesh, loading, contact, material)."""
     g, core = cfg.geometry, cfg.core
-    if cfg.model.kind == "coil":
+    if cfg.model.kind in ("coil", "periodic"):
         _check_coil(g)
+    if cfg.model.kind == "periodic":
+        _check_periodic(cfg)
     if core.radius >= g.fiber_radius:
         raise ConfigError("core.radius", core.radius, f"must be < fiber radius {g.fiber_radius:g} mm")
     if cfg.contact.friction != 0.0:
@@ -139,6 +141,20 @@ def check_config(cfg: Config) -> None:
     if cfg.mesh.around % 4:
         raise ConfigError("mesh.around", cfg.mesh.around, "must be a multiple of 4 (>= 8)")
     check_material(cfg)
+
+
+def _check_periodic(cfg: Config) -> None:
+    """What a screw-periodic cell has no meaning for, or does not have yet."""
+    if cfg.loading.end != "paper":
+        raise ConfigError("loading.end", cfg.loading.end, "has no meaning for model.kind = 'periodic' "
+                          "(the cell has no end; its rotation about the coil axis is held): leave it "
+                          "'paper'")
+    if cfg.contact.enabled:
+        raise ConfigError("contact.enabled", True, "must be false with model.kind = 'periodic' "
+                          "(contact of the cell with its own images is not built)")
+    if cfg.mesh.kind != "swept":
+        raise ConfigError("mesh.kind", cfg.mesh.kind, "must be 'swept' with model.kind = 'periodic' "
+                          "(the cell's end faces must match node to node)")
 
 
 def _check_coil(g: Geometry) -> None:

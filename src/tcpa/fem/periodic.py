@@ -1,0 +1,182 @@
+"""The helical-periodic cell: a short segment of an infinitely long coil whose two end faces are
+tied by the coil's screw symmetry (docs/model.md, "The helical-periodic cell").
+
+The segment spans the coil angle Θ (rad) and rises Θ p / 2π. Its back face is its front face
+turned by Θ about the coil axis and lifted; in a screw-symmetric deformation each back node
+follows its front partner the same way:
+
+    u_back = Q u_front + f δ e_z,   Q = R_z(h Θ),   f = Θ / 2π,
+
+with δ (mm) the change of the pitch, one global unknown whose conjugate is the axial force F:
+the potential is W(u) − F f δ. The rotation of the coil about its axis per segment is held (Q
+is the undeformed screw's), as the clamped and guided ends of a real muscle hold it. Two rigid
+motions remain (a translation along and a rotation about the axis); one node of the front face
+on the fiber's axis, at (R, 0, 0), has its u_y (circumferential there) and u_z held.
+
+The constraint is linear, so the reduced system is Tᵀ K T with a constant T; the product is
+mapped once onto a fixed sparse pattern (its values are one sparse matrix–vector product per
+assembly).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from .assembly import Assembled, QuadratureBlock, State, Structure
+
+__all__ = ["PeriodicStructure", "screw_partners"]
+
+
+def screw_partners(nodes: np.ndarray, front: np.ndarray, back: np.ndarray, Q: np.ndarray,
+                   rise: float) -> np.ndarray:
+    """For every back-face node, its front-face partner i with X_back = Q X_i + rise e_z."""
+    image = nodes[front] @ Q.T + np.array([0.0, 0.0, rise])
+    dist, k = cKDTree(image).query(nodes[back])
+    scale = float(np.abs(nodes).max())
+    if dist.max() > 1e-9 * scale or len(np.unique(k)) != len(back):
+        raise ValueError(f"periodic cell: the end faces do not match node to node (largest "
+                         f"mismatch {dist.max():.3g} mm)")
+    return front[k]
+
+
+class PeriodicStructure:
+    """The cell's constrained system in the reduced unknowns: the displacements of every node
+    but the back face's, then δ (mm, the change of the pitch). A `State` holds every node's
+    displacement (the back face's placed by `apply_reference`) and δ as u_ref[2]."""
+
+    def __init__(self, nodes: np.ndarray, blocks: list[QuadratureBlock], front: np.ndarray,
+                 back: np.ndarray, Q: np.ndarray, fraction: float, rise: float, gauge_node: int,
+                 gradient_split: bool = False, hold_pitch: bool = False):
+        """fraction: f = Θ / 2π; rise: the segment's undeformed rise (mm); gauge_node: the node
+        whose u_y and u_z are held; hold_pitch: δ held (isometric)."""
+        n = len(nodes)
+        self.nodes, self.blocks, self.Q, self.fraction = nodes, blocks, np.asarray(Q, float), fraction
+        self.symmetric = not gradient_split
+        self.contact = None
+        self.gauge_node = gauge_node
+        self.reference_point = nodes[gauge_node].copy()
+        #: held 'reference' DOFs, in the rigid end's layout: only index 2 (δ) can be free
+        self.fixed_ref = np.array([True, True, hold_pitch, True, True, True])
+        self.back = np.asarray(back)
+        self.partner = screw_partners(nodes, np.asarray(front), self.back, self.Q, rise)
+        keep = np.ones(n, dtype=bool)
+        keep[self.back] = False
+        self.free_nodes = np.flatnonzero(keep)
+        red = -np.ones(n, dtype=np.int64)
+        red[self.free_nodes] = np.arange(len(self.free_nodes))
+        self.rp = 3 * len(self.free_nodes)  #: δ's index
+        self.n_dofs = self.rp + 1
+        # the unconstrained body: every node free, the (unused) reference point held
+        self.full = Structure(nodes, blocks, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                              np.zeros(3), np.ones(6, dtype=bool), gradient_split)
+        self.T = self._transformation(red)
+        self._pattern()
+        held = [3 * red[gauge_node] + 1, 3 * red[gauge_node] + 2] + ([self.rp] if hold_pitch else [])
+        self.held = np.array(held, dtype=np.int64)
+        row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
+        is_held = np.zeros(self.n_dofs, dtype=bool)
+        is_held[self.held] = True
+        self._held_pos = np.flatnonzero(is_held[row_of] | is_held[self.indices])
+        self._held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
+
+    def _transformation(self, red: np.ndarray) -> sp.csr_matrix:
+        """T: full DOFs (3 per node, then the unused reference point's 6) from the reduced."""
+        rows, cols, vals = [], [], []
+        f = self.free_nodes
+        for k in range(3):
+            rows.append(3 * f + k)
+            cols.append(3 * red[f] + k)
+            vals.append(np.ones(len(f)))
+        p = red[self.partner]
+        for a in range(3):
+            for b in range(3):
+                if self.Q[a, b] != 0.0:
+                    rows.append(3 * self.back + a)
+                    cols.append(3 * p + b)
+                    vals.append(np.full(len(p), self.Q[a, b]))
+        rows.append(3 * self.back + 2)
+        cols.append(np.full(len(self.back), self.rp))
+        vals.append(np.full(len(self.back), self.fraction))
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(self.full.n_dofs, self.n_dofs))
+
+    def _pattern(self) -> None:
+        """The reduced pattern of Tᵀ K T and the sparse map A with K_red.data = A @ K.data."""
+        full, T = self.full, self.T
+        width = int(np.diff(T.indptr).max())
+        Tcol = -np.ones((T.shape[0], width), dtype=np.int64)
+        Tval = np.zeros((T.shape[0], width))
+        for i in range(T.shape[0]):
+            lo, hi = T.indptr[i], T.indptr[i + 1]
+            Tcol[i, : hi - lo], Tval[i, : hi - lo] = T.indices[lo:hi], T.data[lo:hi]
+        ri = np.repeat(np.arange(full.n_dofs), np.diff(full.indptr))
+        cj = full.indices
+        s = np.arange(len(cj))
+        P, Qc, S, V = [], [], [], []
+        for a in range(width):
+            for b in range(width):
+                p, q = Tcol[ri, a], Tcol[cj, b]
+                ok = (p >= 0) & (q >= 0)
+                P.append(p[ok]), Qc.append(q[ok]), S.append(s[ok]), V.append((Tval[ri, a] * Tval[cj, b])[ok])
+        P, Qc, S, V = map(np.concatenate, (P, Qc, S, V))
+        key = P * self.n_dofs + Qc
+        uniq, inverse = np.unique(key, return_inverse=True)
+        self.indices = (uniq % self.n_dofs).astype(np.int64)
+        rows = uniq // self.n_dofs
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=self.n_dofs))]).astype(np.int64)
+        self.nnz = len(uniq)
+        self._A = sp.csr_matrix((V, (inverse, S)), shape=(self.nnz, full.nnz))
+        up = self.indices >= rows
+        self._upper = np.flatnonzero(up)
+        self._upper_indices = self.indices[up]
+        self._upper_indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[up], minlength=self.n_dofs))])
+        self._Tt = T.T.tocsr()
+
+    # ------------------------------------------------------------------ kinematics
+    def apply_reference(self, state: State) -> None:
+        """Place the back face from its front partners and δ (= state.u_ref[2])."""
+        state.u[self.back] = state.u[self.partner] @ self.Q.T + np.array([0.0, 0.0, self.fraction * state.u_ref[2]])
+
+    def update(self, state: State, du: np.ndarray, step: float = 1.0) -> State:
+        new = state.copy()
+        d = step * du
+        new.u[self.free_nodes] += d[: self.rp].reshape(-1, 3)
+        new.u_ref[2] += d[self.rp]
+        self.apply_reference(new)
+        return new
+
+    def contact_state(self, state: State):
+        return None
+
+    # ------------------------------------------------------------------ assembly
+    def assemble(self, state: State, C, Eth, ref_force: np.ndarray, want_tangent: bool = True) -> Assembled:
+        """Reduced residual and (if asked) tangent data on the fixed pattern; ref_force[2] is
+        the axial force F (N), whose work is F f δ."""
+        a = self.full.assemble(state, C, Eth, np.zeros(3), want_tangent)
+        r = self._Tt @ a.residual
+        F = float(ref_force[2])
+        r[self.rp] -= self.fraction * F
+        energy = a.energy - self.fraction * F * float(state.u_ref[2])
+        reaction = np.zeros(6)
+        reaction[2] = r[self.rp] / self.fraction  # N: the axial force's imbalance (held: F_held - F)
+        data = None
+        if want_tangent:
+            data = self._A @ a.tangent
+            data[self._held_pos] = 0.0
+            data[self._held_diag] = 1.0
+        r[self.held] = 0.0
+        return Assembled(r, data, energy, reaction, np.inf)
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return self._csr(data, self.indices, self.indptr)
+
+    def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return self._csr(data[self._upper], self._upper_indices, self._upper_indptr)
+
+    def _csr(self, data, indices, indptr) -> sp.csr_matrix:
+        m = sp.csr_matrix((self.n_dofs, self.n_dofs))
+        m.data, m.indices, m.indptr = data, indices, indptr
+        m.has_sorted_indices = True
+        return m

@@ -18,7 +18,7 @@ import scipy.sparse as sp
 from .elements import element_type, quadrature
 from .kernel import element_forces, free_pair_positions, scatter
 
-__all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State",
+__all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State", "csr_view",
            "rotation_matrix", "rotation_vector"]
 
 
@@ -357,14 +357,17 @@ class Structure:
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no
         validation or copy of the pattern); symmetric unless gradient_split."""
-        return self._csr(data, self.indices, self.indptr)
+        return csr_view(self.n_dofs, data, self.indices, self.indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """Its upper triangle, diagonal included (PARDISO's symmetric input)."""
-        return self._csr(data[self.upper], self.upper_indices, self.upper_indptr)
+        return csr_view(self.n_dofs, data[self.upper], self.upper_indices, self.upper_indptr)
 
-    def _csr(self, data, indices, indptr) -> sp.csr_matrix:
-        m = sp.csr_matrix((self.n_dofs, self.n_dofs))
-        m.data, m.indices, m.indptr = data, indices, indptr
-        m.has_sorted_indices = True
-        return m
+
+def csr_view(n: int, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> sp.csr_matrix:
+    """An n × n CSR matrix on given, sorted pattern arrays (shared, not copied or validated: the
+    linear solver recognises a pattern it has analysed by its indptr object)."""
+    m = sp.csr_matrix((n, n))
+    m.data, m.indices, m.indptr = data, indices, indptr
+    m.has_sorted_indices = True
+    return m

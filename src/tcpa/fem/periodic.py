@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .assembly import Assembled, QuadratureBlock, State, Structure
+from .assembly import Assembled, QuadratureBlock, State, Structure, csr_view
 
 __all__ = ["PeriodicStructure", "screw_partners"]
 
@@ -170,13 +170,7 @@ class PeriodicStructure:
         return Assembled(r, data, energy, reaction, np.inf)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        return self._csr(data, self.indices, self.indptr)
+        return csr_view(self.n_dofs, data, self.indices, self.indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        return self._csr(data[self._upper], self._upper_indices, self._upper_indptr)
-
-    def _csr(self, data, indices, indptr) -> sp.csr_matrix:
-        m = sp.csr_matrix((self.n_dofs, self.n_dofs))
-        m.data, m.indices, m.indptr = data, indices, indptr
-        m.has_sorted_indices = True
-        return m
+        return csr_view(self.n_dofs, data[self._upper], self._upper_indices, self._upper_indptr)

@@ -32,7 +32,12 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core, "
                     "at most one per variant)")
     st.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler to use "
-                    "instead of a local cluster")
+                    "instead of a local cluster (its workers need not share this disk: results come "
+                    "back through Dask)")
+    st.add_argument("--connect-timeout", type=float, default=30.0, metavar="SECONDS",
+                    help="how long to wait for --scheduler and its first worker (default 30)")
+    st.add_argument("--no-fields", action="store_true", help="do not bring the variants' field files "
+                    "(fields.xdmf/.h5) back: smaller transfers")
     st.add_argument("--variant-timeout", type=float, default=None, metavar="SECONDS",
                     help="stop a variant's run as failed after this much wall time (its converged "
                     "increments are kept and it resumes when the study is run again)")
@@ -147,7 +152,8 @@ def _study(args) -> int:
     try:
         res = run_studies(studies, Path(args.output), extra, args.workers, args.scheduler,
                           log=lambda m: print(m, file=sys.stderr, flush=True),
-                          variant_timeout=args.variant_timeout)
+                          variant_timeout=args.variant_timeout, fields=not args.no_fields,
+                          connect_timeout=args.connect_timeout)
         failed = sum(r["status"] == "failed" for by_variant in res.values() for r in by_variant.values())
     except KeyboardInterrupt:
         print(f"tcpa: interrupted; finished variants are kept in {args.output}/ and the study resumes "

@@ -17,7 +17,6 @@ others finish.
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import re
@@ -31,6 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 from ..config import ConfigError, config_from_dict, resolve
+from .execute import execute_variant, finished, pack, unpack
 
 if TYPE_CHECKING:
     import pandas
@@ -124,53 +124,27 @@ def load_study(name_or_path: str, extra: dict | None = None) -> Study:
 
 
 # ----------------------------------------------------------------------------- one variant
-def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | None = None) -> dict:
-    """Run one variant into out_dir (on a Dask worker, or here). Reuses a finished run of the
-    same resolved config and code version, resumes an interrupted one. Never raises for a failed
-    run: the result says so."""
-    if threads:
-        try:
-            import numba
+def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | None = None,
+                fields: bool = True) -> dict:
+    """Run one variant into out_dir, here: reuse a finished run of the same resolved config and
+    code version, resume an interrupted one (tcpa.studies.execute, as a worker would). Never
+    raises for a failed run: the result says so."""
+    from ..simulation import config_hash
 
-            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        except (ImportError, ValueError):
-            pass
-    from ..results import ResumeError
-    from ..simulation import config_hash, run
-    from ..solve.stepping import StepFailure
-
-    t0 = time.perf_counter()
     out = Path(out_dir)
-    cfg = config_from_dict(doc)
-    key = config_hash(resolve(cfg))
-    summary_path = out / "summary.json"
-    if summary_path.exists():
-        try:
-            s = json.loads(summary_path.read_text())
-        except ValueError:
-            s = {}
-        if s.get("completed") and s.get("config_hash") == key:
-            return {"status": "reused", "key": key, "wall_s": 0.0, "summary": s}
-    resume = (out / "checkpoint.npz").exists()
-    try:
-        try:
-            result = run(cfg, out, progress=False, resume=resume, budget_s=budget_s)
-        except ResumeError:  # a checkpoint of another config: start afresh
-            (out / "checkpoint.npz").unlink()
-            result = run(cfg, out, progress=False, resume=False, budget_s=budget_s)
-        status = ("resumed" if resume else "done") if result.completed else "failed"
-        return {"status": status,
-                "key": key, "wall_s": time.perf_counter() - t0, "summary": result.summary}
-    except StepFailure as exc:
-        return {"status": "failed", "key": key, "wall_s": time.perf_counter() - t0, "error": str(exc)}
-    except Exception as exc:  # noqa: BLE001 - one variant's crash must not stop the study
-        return {"status": "failed", "key": key, "wall_s": time.perf_counter() - t0,
-                "error": f"{type(exc).__name__}: {exc}"}
+    key = config_hash(resolve(config_from_dict(doc)))
+    s = finished(out, key)
+    if s is not None:
+        return {"status": "reused", "key": key, "wall_s": 0.0, "summary": s}
+    prior = pack(out) if (out / "checkpoint.npz").exists() else None
+    res = execute_variant(doc, threads, budget_s, prior, fields)
+    unpack(res.pop("files"), out)
+    return res
 
 
-def copy_variant(primary: dict, src: str, dst: str, source_name: str) -> dict:
+def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
     """A variant whose resolved config is that of another (already run, `primary` its result):
-    its files are copied from src to dst rather than computed again."""
+    its files are copied from src to dst on the client rather than computed again."""
     if primary.get("status") == "failed":
         return {**primary, "error": f"same config as {source_name}, which failed: {primary.get('error', '')}"}
     Path(dst).mkdir(parents=True, exist_ok=True)
@@ -182,12 +156,30 @@ def copy_variant(primary: dict, src: str, dst: str, source_name: str) -> dict:
 
 
 # ----------------------------------------------------------------------------- the study
-def _cluster(n_tasks: int, workers: int | None, scheduler: str | None):
-    """A Dask client: the given scheduler, or a local cluster with workers × threads = cores."""
+def _cluster(n_tasks: int, workers: int | None, scheduler: str | None, wait_s: float = 60.0):
+    """A Dask client: the given scheduler's (reachable, with workers that run this tcpa version,
+    else ConfigError naming --scheduler), or a local cluster with workers × threads = cores."""
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None, 0
+        try:
+            client = Client(scheduler, timeout=f"{wait_s:g}s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--scheduler", scheduler, f"cannot be reached ({type(exc).__name__}: {exc})") from None
+        try:
+            client.wait_for_workers(1, timeout=wait_s)
+        except (TimeoutError, OSError):
+            client.close()
+            raise ConfigError("--scheduler", scheduler, f"has no workers after {wait_s:g} s") from None
+        versions = client.run(_tcpa_version)
+        mine = _tcpa_version()
+        other = {w: v for w, v in versions.items() if v != mine}
+        if other:
+            client.close()
+            raise ConfigError("--scheduler", scheduler, "its workers run another tcpa ("
+                              + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
+                              + f"; this is {mine})")
+        return client, None, 0
     cores = os.cpu_count() or 1
     w = max(1, min(workers or cores, n_tasks, cores))
     t = max(1, cores // w)
@@ -196,6 +188,12 @@ def _cluster(n_tasks: int, workers: int | None, scheduler: str | None):
     cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None,
                            env=env)
     return Client(cluster), cluster, t
+
+
+def _tcpa_version() -> str:
+    from .. import __version__
+
+    return __version__
 
 
 def run_study(study: Study, out_dir: str | Path, extra: dict | None = None, workers: int | None = None,
@@ -209,67 +207,93 @@ def run_study(study: Study, out_dir: str | Path, extra: dict | None = None, work
 def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = None,
                 workers: int | None = None, scheduler: str | None = None,
                 log: Callable[[str], None] = print,
-                variant_timeout: float | None = None, claims_out: dict | None = None) -> dict[str, dict]:
+                variant_timeout: float | None = None, claims_out: dict | None = None,
+                fields: bool = True, retries: int = 2, connect_timeout: float = 30.0) -> dict[str, dict]:
     """Run the variants of several studies on one cluster (all submitted at once, so no worker
     idles while another study's slow variant finishes); each study's study.csv, study.png and
     report.md are written as soon as its last variant is in. variant_timeout: seconds of wall time
     a variant's run may take in this invocation before it stops as failed (its converged
     increments kept; run again, it resumes). claims_out, a dict, receives {study: the claims
-    checked} (see tcpa.studies.report.write_outputs). Returns {study: {variant: result}}."""
+    checked} (see tcpa.studies.report.write_outputs). fields: bring the field files back too.
+    retries: how often a variant that raised is sent again before it is reported failed (a
+    variant whose worker dies is rescheduled by Dask up to its allowed-failures).
+    connect_timeout: seconds to wait for the scheduler and its first worker.
+    The workers need not share the client's disk: results travel through Dask
+    (tcpa.studies.execute). Returns {study: {variant: result}}."""
     from distributed import as_completed
 
+    from ..results import write_atomic
     from ..simulation import config_hash
     from .report import write_outputs
 
-    tasks = []  # (study, variant name, doc, folder)
-    for study in studies:
-        root = Path(out_dir) / study.name
-        root.mkdir(parents=True, exist_ok=True)
-        (root / "study.toml").write_text(study.text)
-        tasks += [(study, v.name, study.config_doc(v, extra), root / v.name) for v in study.variants]
     t0 = time.perf_counter()
-    client, cluster, threads = _cluster(len(tasks), workers, scheduler)
+    tasks = [(study, v.name, study.config_doc(v, extra), Path(out_dir) / study.name / v.name)
+             for study in studies for v in study.variants]
+    client, cluster, threads = _cluster(len(tasks), workers, scheduler, connect_timeout)  # before anything is written
     results: dict[str, dict[str, dict]] = {s.name: {} for s in studies}
     claims: dict[str, list] = {}
     started = {s.name: time.perf_counter() for s in studies}
+    done = 0
+
+    def record(study, name, res) -> None:
+        nonlocal done
+        results[study.name][name] = res
+        done += 1
+        msg = res.get("error", "")
+        msg = msg or (f"same config as {res['from']}" if res.get("from") else "")
+        size = f", {res['bytes'] / 1e6:.2f} MB back" if res.get("bytes") else ""
+        log(f"  {study.name}/{name}: {res['status']}"
+            + (f" in {res['wall_s']:.1f} s" if res["status"] != "reused" else "") + size
+            + (f" — {msg}" if msg else "") + f"  [{done}/{len(tasks)}, {time.perf_counter() - t0:.0f} s]")
+        if len(results[study.name]) == len(study.variants):
+            ordered = {v.name: results[study.name][v.name] for v in study.variants}
+            results[study.name] = ordered
+            root = Path(out_dir) / study.name
+            claims[study.name] = write_outputs(study, root, ordered, time.perf_counter() - started[study.name])
+            log(f"tcpa study {study.name}: {root}/study.csv, study.png, report.md")
+
     try:
+        for study in studies:
+            root = Path(out_dir) / study.name
+            root.mkdir(parents=True, exist_ok=True)
+            write_atomic(root / "study.toml", study.text)
         log(f"tcpa study: {len(tasks)} variants of {len(studies)} studies on "
             f"{len(client.scheduler_info()['workers'])} workers ({threads or '?'} threads each)")
-        # variants of the same resolved config (e.g. one study's base case is another's variant)
-        # run once; the others copy its files when it is done
-        futures, first = {}, {}
+        # The client's folders are the cache: finished variants are reused without being sent;
+        # variants of the same resolved config (one study's base case is another's variant) run
+        # once and the others copy its files; the rest run on the workers, each sent with the
+        # files of its interrupted run if there is one.
+        futures, first, copies = {}, {}, {}
         for study, name, doc, folder in tasks:
             key = config_hash(resolve(config_from_dict(doc)))
-            tag = f"tcpa-{study.name}-{name}-{time.time_ns()}"
             if key in first:
-                fut0, folder0, name0 = first[key]
-                fut = client.submit(copy_variant, fut0, str(folder0), str(folder), name0, pure=False,
-                                    key=tag)
-            else:
-                fut = client.submit(run_variant, doc, str(folder), threads, variant_timeout,
-                                    pure=False, key=tag)
-                first[key] = (fut, folder, f"{study.name}/{name}")
-            futures[fut] = (study, name)
-        done = 0
+                copies.setdefault(key, []).append((study, name, folder))
+                continue
+            first[key] = (study, name, folder)
+            s = finished(folder, key)
+            if s is not None:
+                record(study, name, {"status": "reused", "key": key, "wall_s": 0.0, "summary": s})
+                continue
+            prior = pack(folder) if (folder / "checkpoint.npz").exists() else None
+            fut = client.submit(execute_variant, doc, threads, variant_timeout, prior, fields,
+                                pure=False, retries=retries, key=f"tcpa-{study.name}-{name}-{time.time_ns()}")
+            futures[fut] = (study, name, folder, key)
+        for key, (study, name, folder) in first.items():  # copies of reused variants
+            if name in results[study.name]:
+                for s2, n2, f2 in copies.pop(key, []):
+                    record(s2, n2, copy_variant(results[study.name][name], folder, f2, f"{study.name}/{name}"))
         for fut in as_completed(futures):
-            study, name = futures[fut]
+            study, name, folder, key = futures[fut]
             try:
                 res = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a lost worker: report and go on
-                res = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_s": math.nan}
-            results[study.name][name] = res
-            done += 1
-            msg = res.get("error", "")
-            msg = msg or (f"same config as {res['from']}" if res.get("from") else "")
-            log(f"  {study.name}/{name}: {res['status']}"
-                + (f" in {res['wall_s']:.1f} s" if res["status"] != "reused" else "")
-                + (f" — {msg}" if msg else "") + f"  [{done}/{len(tasks)}, {time.perf_counter() - t0:.0f} s]")
-            if len(results[study.name]) == len(study.variants):
-                ordered = {v.name: results[study.name][v.name] for v in study.variants}
-                results[study.name] = ordered
-                root = Path(out_dir) / study.name
-                claims[study.name] = write_outputs(study, root, ordered, time.perf_counter() - started[study.name])
-                log(f"tcpa study {study.name}: {root}/study.csv, study.png, report.md")
+                unpack(res.pop("files"), folder)
+                fut.release()  # its data is on the client now: a worker lost later costs nothing
+            except Exception as exc:  # noqa: BLE001 - lost workers past the retries: report, go on
+                res = {"status": "failed", "key": key, "error": f"{type(exc).__name__}: {exc}",
+                       "wall_s": math.nan}
+            record(study, name, res)
+            for s2, n2, f2 in copies.pop(key, []):
+                record(s2, n2, copy_variant(res, folder, f2, f"{study.name}/{name}"))
     finally:
         client.close()
         if cluster is not None:
@@ -309,13 +333,15 @@ class StudyResult:
 
 def study(name_or_file: str, out_dir: str | Path = "studies", *, overrides: dict | None = None,
           workers: int | None = None, scheduler: str | None = None,
-          variant_timeout: float | None = None, progress: bool = False) -> StudyResult:
+          variant_timeout: float | None = None, progress: bool = False,
+          fields: bool = True) -> StudyResult:
     """Run one of the paper's studies (by name) or a study file, its variants in parallel on
     Dask, into out_dir/<study name>/; return its table and claims.
 
     overrides: config values set in every variant, by section ({"mesh": {"per_turn": 16}}).
     workers: local Dask workers (default one per core); scheduler: an existing cluster's
-    address. Finished variants in out_dir are reused, interrupted ones resumed.
+    address (its workers need not share this disk); fields=False leaves the field files on
+    the workers. Finished variants in out_dir are reused, interrupted ones resumed.
 
     Example:
         >>> res = tcpa.study("chirality", "studies", overrides={"loading": {"T_end": 60.0}})  # doctest: +SKIP
@@ -328,7 +354,7 @@ def study(name_or_file: str, out_dir: str | Path = "studies", *, overrides: dict
     claims: dict[str, list] = {}
     log = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
     variants = run_studies([s], out_dir, overrides, workers, scheduler, log, variant_timeout,
-                           claims_out=claims)[s.name]
+                           claims_out=claims, fields=fields)[s.name]
     root = Path(out_dir) / s.name
     table = pd.read_csv(root / "study.csv")
     return StudyResult(s.name, table, claims.get(s.name, []), variants, root)

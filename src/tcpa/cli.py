@@ -1,4 +1,4 @@
-"""Command line: `tcpa run [CONFIG] [-o DIR]`, `tcpa config --default`."""
+"""Command line: `tcpa run [CONFIG] [-o DIR]`, `tcpa view DIR`, `tcpa config --default`."""
 
 from __future__ import annotations
 
@@ -43,6 +43,15 @@ def _parser() -> argparse.ArgumentParser:
                     "increments are kept and it resumes when the study is run again)")
     st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a config value in every variant (TOML value), e.g. mesh.per_turn=8")
+    v = sub.add_parser("view", help="render a result folder's coil, undeformed and heated (PNG)")
+    v.add_argument("folder", metavar="DIR", help="a result folder (tcpa run's)")
+    v.add_argument("--at", type=float, default=None, metavar="T",
+                   help="show the increment nearest this temperature (°C; default: the last)")
+    v.add_argument("--color", default="displacement",
+                   choices=["displacement", "annulus", "contact_pressure"],
+                   help="colour by the axial displacement (default), the annulus or the contact pressure")
+    v.add_argument("-o", "--output", default=None, metavar="FILE.png",
+                   help="picture to write (default: DIR/coil.png)")
     c = sub.add_parser("config", help="print a config")
     g = c.add_mutually_exclusive_group(required=True)
     g.add_argument("--default", action="store_true", help="the default config, with comments")
@@ -63,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "study":
             return _study(args)
+        if args.command == "view":
+            return _view(args)
         cfg = load_config(args.config) if args.config else default_config()
     except ConfigError as exc:
         print(f"tcpa: error: {exc}", file=sys.stderr)
@@ -106,6 +117,30 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _view(args) -> int:
+    """`tcpa view DIR`: DIR/coil.png (or -o) from the folder's fields (tcpa.render)."""
+    from .render import RenderUnavailable, render_coil
+    from .results import load
+
+    folder = Path(args.folder)
+    try:
+        result = load(folder)
+    except FileNotFoundError as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.output) if args.output else folder / "coil.png"
+    try:
+        render_coil(result, out, at=args.at, color=args.color)
+    except RenderUnavailable as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 1
+    except (ValueError, OSError) as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"tcpa: wrote {out}")
+    return 0
+
+
 def _sigterm_as_interrupt() -> None:
     """SIGTERM ends a run or study as cleanly as Ctrl-C."""
 
@@ -133,6 +168,7 @@ def _overrides(items: list[str]) -> dict:
 
 
 def _study(args) -> int:
+    from .results.progress import StudyProgress
     from .studies import STUDIES, load_study, run_studies, study_text
 
     names = STUDIES if args.name == "all" else [args.name]
@@ -151,7 +187,7 @@ def _study(args) -> int:
     failed = 0
     try:
         res = run_studies(studies, Path(args.output), extra, args.workers, args.scheduler,
-                          log=lambda m: print(m, file=sys.stderr, flush=True),
+                          log=StudyProgress(),  # a live bar on a terminal, else plain lines
                           variant_timeout=args.variant_timeout, fields=not args.no_fields,
                           connect_timeout=args.connect_timeout)
         failed = sum(r["status"] == "failed" for by_variant in res.values() for r in by_variant.values())

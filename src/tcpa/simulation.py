@@ -16,8 +16,8 @@ from typing import Sequence
 from . import __version__
 from .config import Config, resolve, to_dict, to_toml
 from .fem.model import build_model
-from .results import (Checkpoint, Checkpointer, CurveRecorder, ProgressPrinter, Result, ResultWriter,
-                      RunContext)
+from .results import Checkpoint, Checkpointer, CurveRecorder, Result, ResultWriter, RunContext
+from .results.progress import RunProgress
 from .results.performance import performance
 from .solve.linear import LinearSolver
 from .solve.newton import Timings
@@ -52,9 +52,9 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     """Run one case in memory and return its Result (curve, summary, resolved config, model,
     final state).
 
-    progress: print a line per converged increment on stderr. observers: objects with
-    `on_increment(increment)` (and optionally `start(run_context)` and `finish(result)`), called
-    in order after the built-in curve recorder. resume: a `tcpa.results.Checkpoint` to continue
+    progress: show the progress on stderr (a live line on a terminal, else a line per converged
+    increment). observers: objects with `on_increment(increment)` (and optionally
+    `start(run_context)` and `finish(result)`), called in order after the built-in curve recorder. resume: a `tcpa.results.Checkpoint` to continue
     from. budget_s: wall-clock seconds after which the run stops as failed at its next increment.
     keep_fields: keep every increment's displacement in memory (for `Result.fields()` and
     `Result.save`).
@@ -70,7 +70,7 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     t_start = time.perf_counter()
     resolved = resolve(cfg)
     key = config_hash(resolved)
-    log = ProgressPrinter() if progress else None
+    log = RunProgress() if progress else None
     t0 = time.perf_counter()
     model = build_model(cfg)
     t_setup = time.perf_counter() - t0
@@ -148,6 +148,7 @@ def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, tim
                                    resolved.material.density * 1e-9 * model.cross_section * model.fiber_length),
         "final": _row(curve.iloc[-1]) if len(curve) else None,
         "increments": len(curve),
+        "stagnated_increments": recorder.stagnated,
         "versions": versions(),
     }
 

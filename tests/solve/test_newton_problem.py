@@ -54,3 +54,28 @@ def test_a_step_that_would_overrun_a_gap_is_shortened():
     trials = [x[0] for x in p.evaluations[1:]]
     assert trials[0] == pytest.approx(10.0 * np.arctan(3.0))  # the full step, gap -11.5
     assert len(trials) >= 2 and 1.0 - trials[-1] >= -0.01 - 1e-12
+
+
+class Floored(ToyProblem):
+    """The toy with a non-smooth floor: arctan(x - t) + 1e-6 sign(x - t) has no root Newton can
+    reach (it jumps across t); its force level is 1."""
+
+    def evaluate(self, state, want_tangent):
+        ev = super().evaluate(state, want_tangent)
+        d = state.x - self.target
+        return ToyEvaluation(ev.residual + 1e-6 * np.sign(d), ev.tangent, ev.energy, np.inf, 1.0)
+
+
+def test_a_stalled_residual_below_the_force_level_is_accepted_only_when_asked():
+    p = Floored(np.array([0.5]))
+    opts = toy_config(line_search=True, max_iterations=12).solver
+    new, status = newton(p, ToyState(np.array([0.4])), opts, LinearSolver("superlu"), Timings())
+    assert not status.converged  # 1e-6 is far above atol: a plain Newton fails
+    new, status = newton(p, ToyState(np.array([0.4])), opts, LinearSolver("superlu"), Timings(),
+                         accept_stagnation=True)
+    assert status.converged and status.stagnated and "stalled residual" in status.message
+    assert abs(new.x[0] - 0.5) < 1e-5 and status.evaluation is not None
+    strict = toy_config(line_search=True, max_iterations=12, stagnation_rtol=1e-7).solver
+    _, status = newton(p, ToyState(np.array([0.4])), strict, LinearSolver("superlu"), Timings(),
+                       accept_stagnation=True)
+    assert not status.converged  # 1e-6 > 1e-7 × 1: not negligible, the increment fails

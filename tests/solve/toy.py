@@ -26,6 +26,7 @@ class ToyEvaluation:
     tangent: np.ndarray | None
     energy: float
     gap: float = np.inf
+    force_scale: float = 0.0
 
 
 @dataclass

@@ -115,3 +115,13 @@ def test_isometric_report_gives_passive_and_peak_force(tmp_path):
     assert "Metric: axial force on the held end (N)" in report
     assert "| e05 | 0.5 | 0.9 | 80 | +0.4 | 1.146 | 0.9 |" in report
     assert "| e05 | done | 1.0 | 80.0 | +0.9000 | – |" in report
+
+
+def test_variants_are_labelled_in_the_papers_terms():
+    from tcpa.studies.report import variant_label
+
+    assert [variant_label(load_study("twist"), n) for n in ("a0", "a60")] == ["α_f = 0°", "α_f = 60°"]
+    assert variant_label(load_study("anisotropy"), "mat1") == "Mat-1"
+    assert variant_label(load_study("cte"), "a") == "CTE (a)"
+    assert variant_label(load_study("isometric"), "e05") == "ε = 5 %"
+    assert variant_label(load_study("twist"), "nonexistent") == "nonexistent"

@@ -24,7 +24,8 @@ def _coarse(T_end: float, T_end_long: float, *extra_variants: dict) -> str:
         "study": {"name": "mini", "title": "two coarse chirality variants", "claims": "chirality",
                   "y": "strain_initial"},
         "base": {**COARSE_COIL, "loading": {"load": 0.0, "T_end": T_end, "temperature_step": 10.0,
-                                            "load_increments": 1}},
+                                            "load_increments": 1},
+                 "output": {"render": False}},  # the timing of the kill test leaves no room for it
         "variant": [{"name": "homochiral", "twist": {"chirality": "homochiral"}},
                     {"name": "heterochiral", "twist": {"chirality": "heterochiral"},
                      "loading": {"T_end": T_end_long, "temperature_step": 2.0}},

@@ -258,6 +258,11 @@ class Solver(_Section):
                                "below this ratio (0 = full Newton, a new tangent every iteration)",
                                real(0, 1, hi_open=True))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
+    stagnation_rtol: float = _f(1e-4, "accept an increment whose Newton iterations stall (the "
+                                "iteration limit or a two-state cycle, e.g. a contact point on a face "
+                                "edge) once the residual is below this × the rms element nodal force, "
+                                "instead of cutting it back (0 = never; docs/model.md 'Solution "
+                                "procedure')", real(0, 1))
     linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
                             "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
                             ("choice", ["pardiso", "mumps", "superlu"]))
@@ -270,6 +275,9 @@ class Output(_Section):
     section_name = "output"
     xdmf: bool = _f(True, "write fields.xdmf (+ .h5) for ParaView", ("bool",))
     plot: bool = _f(True, "write stroke.png", ("bool",))
+    render: bool = _f(True, "write coil.png: the coil undeformed and at the last increment, side by "
+                      "side, with the material axis on its surface (PyVista, offscreen; a failed "
+                      "render only warns; tcpa.render)", ("bool",))
 
 
 SECTIONS: dict[str, type] = {cls.section_name: cls for cls in (

@@ -119,6 +119,7 @@ class Assembled:
     reaction: np.ndarray  #: (6,) N, N·mm: the reference point's residual before the held rows are
     #: zeroed, i.e. at held DOFs the support's force / moment
     gap: float  #: mm, smallest contact gap of the state (+inf without contact or none near)
+    force_scale: float = 0.0  #: N, the rms of the elements' nodal forces: the problem's force level
 
 
 class Structure:
@@ -321,9 +322,12 @@ class Structure:
         r_slave = np.zeros(T.shape[0])
         data = np.zeros(self.nnz) if want_tangent else np.zeros(1)
         energy = 0.0
+        squares, entries = 0.0, 0
         for b, pos, fe, Ke, Cb, Eb in zip(self.blocks, self.pos, self._fe, self._Ke, C, Eth):
             energy += element_forces(state.u, b.conn, b.dN, b.wdet, Cb, Eb, want_tangent, fe, Ke,
                                      self.gradient_split)
+            squares += float(np.einsum("ij,ij->", fe, fe))
+            entries += fe.size
             scatter(b.conn, fe, Ke, want_tangent, self.dof_map, pos, T, self.rp, self.indptr,
                     self.rp_row_pos, data, r, r_slave)
         if cr is not None and len(cr.sf):
@@ -352,7 +356,8 @@ class Structure:
         reaction = r[self.rp: self.rp + 6].copy()  # at held DOFs: the support's force / moment
         r[self.rp + np.flatnonzero(self.fixed_ref)] = 0.0
         r[self._held] = 0.0
-        return Assembled(r, data if want_tangent else None, energy, reaction, min_gap)
+        return Assembled(r, data if want_tangent else None, energy, reaction, min_gap,
+                         float(np.sqrt(squares / max(entries, 1))))
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no

@@ -167,7 +167,7 @@ class PeriodicStructure:
             data[self._held_pos] = 0.0
             data[self._held_diag] = 1.0
         r[self.held] = 0.0
-        return Assembled(r, data, energy, reaction, np.inf)
+        return Assembled(r, data, energy, reaction, np.inf, a.force_scale)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data, self.indices, self.indptr)

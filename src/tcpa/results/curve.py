@@ -60,6 +60,7 @@ class CurveRecorder:
         self.keep_fields = keep_fields
         self.fields: list[tuple[int, float, np.ndarray, dict]] = []  #: (increment, T, u, point data)
         self.last = None  #: the last increment seen (its state and predictor memory)
+        self.stagnated: list[dict] = []  #: increments accepted with a stalled residual
 
     def restore(self, records: list[dict], L_loaded: float | None) -> None:
         """Start from the records of a checkpoint (a resumed run)."""
@@ -79,6 +80,10 @@ class CurveRecorder:
         if inc.step == 1 and inc.value == 1.0 and self.L_loaded is None:  # the load step's end
             self.L_loaded = length
         self.point_data = point_data
+        if inc.status.stagnated:
+            self.stagnated.append({"step": inc.step, "temperature": inc.temperature,
+                                   "residual_N": inc.status.residuals[-1] if inc.status.residuals else None,
+                                   "message": inc.status.message})
         if self.keep_fields:
             self.fields.append((len(self.records) - 1, inc.temperature, state.u.copy(), point_data))
         self.last = inc

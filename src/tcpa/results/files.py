@@ -87,7 +87,7 @@ def plot_stroke(path: Path, curve: "pandas.DataFrame", title: str, mode: str = "
     """stroke.png: the stroke (isotonic) or the blocked force (isometric) against temperature,
     heating and cooling branches apart."""
     fig = new_figure((5.5, 4))
-    stroke_axes(fig.subplots(), curve, title, mode=mode)
+    stroke_axes(fig.subplots(), curve, title, mode=mode, references=True)
     write_figure(path, fig)
 
 
@@ -95,16 +95,37 @@ _BRANCHES = {2: ("heating", "o-"), 3: ("cooling", "s--")}
 
 
 def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "", mode: str = "isotonic",
-                **style) -> None:
+                references: bool = False, **style) -> None:
     """Draw the stroke (%; isotonic) or the axial force (N; isometric) against temperature (°C)
-    on a matplotlib axes, the heating branch and, where the test cools back, the cooling branch;
-    style: keyword arguments of Axes.plot (label, color, ...)."""
+    on a matplotlib axes, every increment a marker, the heating branch and, where the test cools
+    back, the cooling branch; with references, the loaded length at T0 (stroke 0) and the
+    unloaded length (or the passive force and zero force) as dashed lines. style: keyword
+    arguments of Axes.plot (label, color, ...)."""
     y = "force" if mode == "isometric" else "stroke_percent"
     cooled = bool((curve["step"] == 3).any())
+    loaded = curve[curve["step"] == 1]
+    if references and len(loaded):
+        end = loaded.iloc[-1]
+        if mode == "isometric":
+            lines = [(float(end["force"]), "passive force at T0"), (0.0, "no force")]
+        else:
+            L_loaded = float(end["length"])
+            L0 = L_loaded / (1.0 + float(end["strain_initial"]))
+            lines = [(0.0, "loaded length at T0"), (100.0 * (L_loaded - L0) / L_loaded, "unloaded length")]
+        seen = set()
+        for value, text in lines:
+            if round(value, 9) in seen:
+                continue
+            seen.add(round(value, 9))
+            ax.axhline(value, ls="--", lw=0.8, color="0.5")
+            ax.annotate(text, (0.01, value), xycoords=("axes fraction", "data"), fontsize=7,
+                        color="0.35", va="bottom")
     for step, (name, fmt) in _BRANCHES.items():
         branch = curve[(curve["step"] == step) & curve[y].notna()]
         if not len(branch):
             continue
+        if step == 2 and len(loaded) and loaded[y].notna().iloc[-1]:  # from the loaded state at T0
+            branch = pd_concat(loaded.iloc[-1:], branch)
         kw = {"ms": 3, **style}
         if cooled:
             kw["label"] = f"{style['label']}, {name}" if "label" in style else name
@@ -117,6 +138,12 @@ def stroke_axes(ax, curve: "pandas.DataFrame", title: str = "", mode: str = "iso
     if title:
         ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
+
+
+def pd_concat(a, b):
+    import pandas as pd
+
+    return pd.concat([a, b])
 
 
 def new_figure(size: tuple[float, float]):

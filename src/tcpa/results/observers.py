@@ -10,7 +10,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from .curve import RECORD_COLUMNS, CurveRecorder
 from .files import plot_stroke, write_atomic, write_curve, write_json
 from .xdmf import FieldWriter
 
-__all__ = ["Checkpoint", "Checkpointer", "ProgressPrinter", "ResultWriter", "ResumeError", "RunContext"]
+__all__ = ["Checkpoint", "Checkpointer", "ResultWriter", "ResumeError", "RunContext"]
 
 
 class ResumeError(RuntimeError):
@@ -82,6 +82,7 @@ class ResultWriter:
             self.fields.add(float(k + 1), u, T, point_data)
 
     def finish(self, result) -> None:
+        """summary.json, stroke.png (output.plot) and coil.png (output.render)."""
         write_json(self.out / "summary.json", result.summary)
         heat = result.curve[(result.curve["step"] == 2) & result.curve["stroke_percent"].notna()]
         if self.plot and len(heat):
@@ -92,6 +93,17 @@ class ResultWriter:
             plot_stroke(self.out / "stroke.png", result.curve,
                         f"D {g.coil_diameter:g}, d {g.fiber_diameter:g}, p {g.pitch:g} mm, "
                         f"α_f {cfg.twist.surface_angle:g}°, {cfg.twist.chirality}, {test}", ld.mode)
+        if result.config.output.render:
+            # coil.png (tcpa.render); a picture never costs a run its results: a failure is one
+            # warning line, and no earlier run's picture is left to stand for this one
+            try:
+                from ..render import render_coil
+
+                render_coil(result, self.out / "coil.png")
+            except Exception as exc:  # noqa: BLE001 - whatever VTK or the data raise
+                (self.out / "coil.png").unlink(missing_ok=True)
+                line = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                print(f"tcpa: warning: coil.png not written: {line}", file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -170,22 +182,3 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     write_atomic(path, buf.getvalue())
-
-
-class ProgressPrinter:
-    """One line per converged increment (and the model's size at the start) on stderr."""
-
-    def __init__(self, write: Callable[[str], None] | None = None):
-        self.write = write or (lambda msg: print(msg, file=sys.stderr, flush=True))
-
-    def start(self, run: RunContext) -> None:
-        self.run = run
-
-    def on_increment(self, inc) -> None:
-        d = self.run.recorder.curve().iloc[-1]
-        stroke = f"{d['stroke_percent']:7.3f} %" if d["stroke_percent"] == d["stroke_percent"] else "    –    "
-        force = (f"F = {d['force']:.4g} N" if self.run.config.loading.mode == "isometric"
-                 else f"P = {inc.load:.4g} N")
-        self.write(f"  step {inc.step}  T = {inc.temperature:7.2f} °C  {force}  "
-                   f"L = {d['length']:.5f} mm  stroke {stroke}  Newton {inc.status.iterations:2d}  "
-                   f"[{time.perf_counter() - self.run.started:6.1f} s]")

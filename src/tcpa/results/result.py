@@ -80,6 +80,20 @@ class Result:
         stroke_axes(ax, self.curve, mode=self.config.loading.mode, **style)
         return ax
 
+    def render(self, path: str | Path | None = None, at: float | None = None,
+               color: str = "displacement"):
+        """The coil undeformed and heated side by side (tcpa.render.render_coil): the increment
+        nearest the temperature `at` (°C; default the last), coloured by 'displacement' (u_z),
+        'annulus' or 'contact_pressure'; a PNG at path if given. Returns the picture,
+        (height, width, 3) uint8.
+
+        Example:
+            >>> res.render("coil.png", at=90.0)   # doctest: +SKIP
+        """
+        from ..render import render_coil
+
+        return render_coil(self, path, at=at, color=color)
+
     def fields(self, final: bool = False):
         """The fields as meshio meshes, one per increment (or only the last with final=True):
         the reference mesh with point data 'displacement' (mm) and 'temperature' (°C), contact

@@ -32,10 +32,11 @@ class NewtonStatus:
     factorizations: int = 0
     message: str = ""
     evaluation: Any = None  #: the problem's evaluation at the returned state, when converged
+    stagnated: bool = False  #: converged by accepting a stalled residual (see accept_stagnation)
 
 
 def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
-           timings: Timings) -> tuple[Any, NewtonStatus]:
+           timings: Timings, accept_stagnation: bool = False) -> tuple[Any, NewtonStatus]:
     """Solve problem.evaluate(x).residual = 0 starting from state. Returns the new state (the
     input state if not converged) and the status, whose `evaluation` is that of the returned
     state when converged.
@@ -59,6 +60,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         status.evaluation = ev
         return state, status
     current = state
+    best = None  #: (residual norm, state, evaluation) of the best iterate so far
     for it in range(1, opts.max_iterations + 1):
         status.iterations = it
         timings.iterations += 1
@@ -97,11 +99,13 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                 r_t, energy_t = ev_t.residual, ev_t.energy
                 rn_t = float(np.linalg.norm(r_t))
         status.residuals.append(rn_t)
+        if np.isfinite(rn_t) and (best is None or rn_t < best[0]):
+            best = (rn_t, trial, ev_t)
         if _cycling(status.residuals):
             timings.assembly += time.perf_counter() - t0
             status.message = (f"cycling: the residual alternates between {status.residuals[-2]:.3g} and "
                               f"{rn_t:.3g} N (a non-smooth residual, e.g. contact switching faces)")
-            return state, status
+            return _stalled(state, status, best, opts, accept_stagnation)
         if not np.isfinite(rn_t) or rn_t > 1e8 * max(rn, 1.0):
             timings.assembly += time.perf_counter() - t0
             status.message = f"diverged: residual {rn_t:.3g} N at iteration {it}"
@@ -123,6 +127,22 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
             return current, status
     status.message = (f"not converged in {opts.max_iterations} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
+    return _stalled(state, status, best, opts, accept_stagnation)
+
+
+def _stalled(state, status: NewtonStatus, best, opts: Solver, accept: bool):
+    """Newton stalled (the iteration limit or a cycle): with accept, the best iterate is taken
+    as converged when its residual is below opts.stagnation_rtol × the problem's force level
+    (a residual the non-smoothness of contact will not let fall further, negligible against the
+    forces in the body); else the increment fails and the input state comes back."""
+    if accept and best is not None and opts.stagnation_rtol > 0:
+        rn, trial, ev = best
+        level = float(getattr(ev, "force_scale", 0.0))
+        if rn <= opts.stagnation_rtol * level:
+            status.converged, status.stagnated, status.evaluation = True, True, ev
+            status.message = (f"accepted a stalled residual {rn:.3g} N <= {opts.stagnation_rtol:g} × "
+                              f"the force level {level:.3g} N ({status.message})")
+            return trial, status
     return state, status
 
 

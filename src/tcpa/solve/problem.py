@@ -21,6 +21,7 @@ class Evaluation(Protocol):
     tangent: Any  #: the tangent's data (None when not asked for); Problem.matrices reads it
     energy: float  #: the potential whose gradient is the residual
     gap: float  #: smallest gap of the problem's unilateral constraints (length; +inf if none)
+    force_scale: float  #: the problem's force level (a stalled residual is judged against it)
 
 
 class Problem(Protocol):

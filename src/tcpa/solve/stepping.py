@@ -119,7 +119,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     if not model.penetrates(guess):
                         new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
-                    new, status = newton(problem, held, opts, solver, timings)
+                    new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)
                 if status.converged:
                     previous = (x, state)
                     state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)

@@ -223,6 +223,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     from distributed import as_completed
 
     from ..results import write_atomic
+    from ..results.progress import StudyProgress
     from ..simulation import config_hash
     from .report import write_outputs
 
@@ -234,15 +235,18 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     claims: dict[str, list] = {}
     started = {s.name: time.perf_counter() for s in studies}
     done = 0
+    # the bar over all variants (when log is a live StudyProgress), else log's plain lines
+    bar = log if isinstance(log, StudyProgress) else StudyProgress(live=False, write=log)
 
-    def record(study, name, res) -> None:
+    def record(study, name, res, ran=False) -> None:
         nonlocal done
         results[study.name][name] = res
         done += 1
+        bar.finished(res["status"], ran)
         msg = res.get("error", "")
         msg = msg or (f"same config as {res['from']}" if res.get("from") else "")
         size = f", {res['bytes'] / 1e6:.2f} MB back" if res.get("bytes") else ""
-        log(f"  {study.name}/{name}: {res['status']}"
+        bar(f"  {study.name}/{name}: {res['status']}"
             + (f" in {res['wall_s']:.1f} s" if res["status"] != "reused" else "") + size
             + (f" — {msg}" if msg else "") + f"  [{done}/{len(tasks)}, {time.perf_counter() - t0:.0f} s]")
         if len(results[study.name]) == len(study.variants):
@@ -250,15 +254,16 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
             results[study.name] = ordered
             root = Path(out_dir) / study.name
             claims[study.name] = write_outputs(study, root, ordered, time.perf_counter() - started[study.name])
-            log(f"tcpa study {study.name}: {root}/study.csv, study.png, report.md")
+            bar(f"tcpa study {study.name}: {root}/study.csv, study.png, report.md")
 
     try:
         for study in studies:
             root = Path(out_dir) / study.name
             root.mkdir(parents=True, exist_ok=True)
             write_atomic(root / "study.toml", study.text)
-        log(f"tcpa study: {len(tasks)} variants of {len(studies)} studies on "
+        bar(f"tcpa study: {len(tasks)} variants of {len(studies)} studies on "
             f"{len(client.scheduler_info()['workers'])} workers ({threads or '?'} threads each)")
+        bar.begin(len(tasks))
         # The client's folders are the cache: finished variants are reused without being sent;
         # variants of the same resolved config (one study's base case is another's variant) run
         # once and the others copy its files; the rest run on the workers, each sent with the
@@ -278,6 +283,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
             fut = client.submit(execute_variant, doc, threads, variant_timeout, prior, fields,
                                 pure=False, retries=retries, key=f"tcpa-{study.name}-{name}-{time.time_ns()}")
             futures[fut] = (study, name, folder, key)
+            bar.submitted()
         for key, (study, name, folder) in first.items():  # copies of reused variants
             if name in results[study.name]:
                 for s2, n2, f2 in copies.pop(key, []):
@@ -291,14 +297,15 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
             except Exception as exc:  # noqa: BLE001 - lost workers past the retries: report, go on
                 res = {"status": "failed", "key": key, "error": f"{type(exc).__name__}: {exc}",
                        "wall_s": math.nan}
-            record(study, name, res)
+            record(study, name, res, ran=True)
             for s2, n2, f2 in copies.pop(key, []):
                 record(s2, n2, copy_variant(res, folder, f2, f"{study.name}/{name}"))
     finally:
+        bar.close()
         client.close()
         if cluster is not None:
             cluster.close()
-    log(f"tcpa study: done in {time.perf_counter() - t0:.1f} s")
+    bar(f"tcpa study: done in {time.perf_counter() - t0:.1f} s")
     if claims_out is not None:
         claims_out.update(claims)
     return results

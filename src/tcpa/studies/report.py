@@ -199,6 +199,10 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> l
             wall_v = res["summary"].get("timings_s", {}).get("total", wall_v)
         lines.append(f"| {name} | {res['status']} | {wall_v:.1f} | "
                      f"{_max_T(rows):.1f} | {val:+.4f} | {'–' if math.isnan(t) else f'{t:.1f}'} |")
+    pictures = [name for name in results if (root / name / "coil.png").exists()]
+    if pictures:  # each variant's coil.png (tcpa.render), undeformed and at its last increment
+        lines += ["", "Each variant's coil, undeformed and at its last increment (its coil.png):", ""]
+        lines += [f"![{name}]({name}/coil.png)" for name in pictures]
     failed = [n for n, r in results.items() if r["status"] == "failed"]
     if failed:
         lines += ["", "Failed variants (their converged increments are in their folders):"]
@@ -251,7 +255,7 @@ def _plot(study, path: Path, curves: dict[str, list[dict]]) -> None:
             continue
         x = [float(r[study.x]) for r in heat]
         y = [float(r[study.y]) * (100.0 if study.y.startswith("strain") else 1.0) for r in heat]
-        ax.plot(x, y, "o-", ms=2.5, label=name)
+        ax.plot(x, y, "o-", ms=2.5, label=variant_label(study, name))
     ax.set_xlabel("temperature (°C)" if study.x == "temperature" else study.x)
     ax.set_ylabel("stroke (% of loaded length)" if study.y == "stroke_percent"
                   else f"{study.y} (%)" if study.y.startswith("strain") else _metric(study.y)[0])
@@ -310,3 +314,27 @@ def _plot_load_stroke(study, path: Path, perf: dict[str, dict]) -> None:
     ax.set_title(study.title, fontsize=9)
     ax.grid(alpha=0.3)
     write_figure(path, fig)
+
+
+# how the paper and muscle designers name what a variant changes
+_SYMBOLS = {("twist", "surface_angle"): lambda v: f"α_f = {v:g}°",
+            ("twist", "chirality"): lambda v: str(v),
+            ("twist", "partitions"): lambda v: f"n = {v}",
+            ("twist", "sampling"): lambda v: f"{v} sampling",
+            ("material", "variant"): lambda v: {"mat1": "Mat-1", "mat2": "Mat-2", "mat3": "Mat-3",
+                                                "mat4": "Mat-4"}.get(v, f"CTE ({v[-1]})" if str(v).startswith("cte_") else str(v)),
+            ("material", "thermal_strain"): lambda v: f"{v} CTE",
+            ("core", "radius"): lambda v: f"R_E = {v:g} mm",
+            ("loading", "load"): lambda v: f"P = {v:g} N",
+            ("loading", "prestrain"): lambda v: f"ε = {100 * v:g} %"}
+
+
+def variant_label(study, name: str) -> str:
+    """A variant's legend entry in the paper's terms (α_f = 42°, n = 20, Mat-1, R_E = 0.2 mm,
+    P = 0.1 N, ...) from what it overrides, or its name where nothing maps."""
+    variant = next((v for v in study.variants if v.name == name), None)
+    if variant is None:
+        return name
+    parts = [_SYMBOLS[(sec, key)](value) for sec, table in variant.overrides.items() if isinstance(table, dict)
+             for key, value in table.items() if (sec, key) in _SYMBOLS]
+    return ", ".join(parts) if parts else name

@@ -79,3 +79,29 @@ def test_blocked_torque_matches_layered_cylinder():
 def test_slender_spring_matches_open_coiled_formula():
     c = spring_vs_formula(10.0, 1.0, 2.0, 6)  # D/d = 10
     assert abs(c.error) < 0.03, c
+
+
+@pytest.mark.parametrize("angle", [0.0, 31.0, 42.0])
+def test_the_translation_periodic_segment_is_the_layered_cylinder(angle):
+    """A 1 mm straight segment (2 layers) tied to itself by translation, its twist free: no end
+    effects, so it is the infinite twisted cylinder of the exact solution (small ΔT)."""
+    import tcpa
+    from tcpa.analytic import layered_cylinder
+
+    cfg = tcpa.Config.default().replace(**{
+        "model.kind": "fiber", "fiber.periodic": True, "fiber.layers": 2, "fiber.length": 1.0,
+        "twist.surface_angle": angle, "loading.load": 0.0, "loading.T_end": 28.0,
+        "loading.load_increments": 1, "output.xdmf": False})
+    r = tcpa.simulate(cfg)
+    row = r.curve.iloc[-1]
+    ld, g = r.config.loading, r.config.geometry
+    ex = layered_cylinder(r.model.fiber, r.model.core, 28.0, ld.T0, "integral", ld.T0, g.fiber_radius,
+                          angle, cfg.fiber_twist_sign, 5, "mean", 0.0, axial_force=0.0, torque=0.0)
+    scale = abs(layered_cylinder(r.model.fiber, r.model.core, 28.0, ld.T0, "integral", ld.T0,
+                                 g.fiber_radius, 0.0, 1, 5, "mean", 0.0).axial_strain)
+    # the axial strain within 0.5 % of the free thermal strain (it passes through zero near 31°)
+    assert abs(row["axial_strain"] - ex.axial_strain) < 0.005 * scale
+    if angle:
+        assert row["twist_rate"] == pytest.approx(ex.twist_rate, rel=0.005)
+    else:
+        assert abs(row["twist_rate"]) < 1e-12

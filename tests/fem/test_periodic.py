@@ -79,3 +79,41 @@ def test_a_free_cell_loaded_stretches_and_a_heated_homochiral_one_contracts():
     assert loaded > res.config.geometry.pitch  # the weight stretches the coil
     assert res.final("stroke_percent") > 10.0  # and heating contracts it (the paper's coil)
     assert res.curve["coil_diameter"].iloc[-1] > res.curve["coil_diameter"].iloc[0]
+
+
+@pytest.mark.parametrize("changes", [
+    {"periodic.torque_free": True},
+    {"model.kind": "fiber", "fiber.periodic": True, "fiber.layers": 2, "fiber.length": 1.0,
+     "twist.surface_angle": 42.0}], ids=["torque-free cell", "straight segment"])
+def test_the_rotation_unknowns_tangent_is_the_residuals_derivative(changes):
+    m = build_model(_cfg(**changes))
+    st = m.structure
+    rng = np.random.default_rng(0)
+    dq = 1e-3 * rng.normal(size=st.n_dofs)
+    dq[st.held] = 0.0
+    s = st.update(st.update(m.initial_state(), dq), np.r_[np.zeros(st.n_dofs - 1), 0.05])
+    assert s.psi[2] != 0.0  # a finite rotation
+    p = m.problem(80.0, 0.1)
+    ev = p.evaluate(s, True)
+    K = st.matrix(ev.tangent)
+    assert abs(K - K.T).max() < 1e-9 * abs(K).max()
+    for _ in range(3):
+        v = rng.normal(size=st.n_dofs)
+        v[st.held] = 0.0
+        h = 1e-6
+        fd = (p.evaluate(st.update(s, v, h), False).residual - p.evaluate(st.update(s, v, -h), False).residual) / (2 * h)
+        assert np.linalg.norm(fd - K @ v) < 1e-6 * np.linalg.norm(fd)
+    # the constraint holds: the back face is the front face turned by Q and the extra rotation
+    c, sn = np.cos(st.fraction * s.psi[2]), np.sin(st.fraction * s.psi[2])
+    R = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
+    x_back = (m.mesh.nodes[st.partner] + s.u[st.partner]) @ (R @ st.Q).T + [0, 0, st.rise + st.fraction * s.u_ref[2]]
+    assert np.allclose(m.mesh.nodes[st.back] + s.u[st.back], x_back, atol=1e-12)
+
+
+def test_a_torque_free_cell_turns_and_carries_no_torque():
+    res = tcpa.simulate(_cfg(**{"periodic.torque_free": True, "loading.T_end": 122.0,
+                                "loading.temperature_step": 10.0}))
+    assert abs(res.final("rotation_deg")) > 1.0  # heated, the free coil turns about its axis
+    held = tcpa.simulate(_cfg(**{"loading.T_end": 122.0, "loading.temperature_step": 10.0}))
+    assert held.final("rotation_deg") == 0.0
+    assert res.final("stroke_percent") != pytest.approx(held.final("stroke_percent"), rel=1e-3)

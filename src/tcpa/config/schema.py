@@ -55,6 +55,9 @@ class Fiber(_Section):
     end_rotation: str = _f("free", "top end's rotation about the fiber axis: 'free' (torsional "
                            "actuation) or 'fixed' (blocked torque)", ("choice", ["free", "fixed"]))
     layers: int = _f(40, "element layers along the fiber", ("int", 2, 4096))
+    periodic: bool = _f(False, "a translation-periodic segment of an infinitely long fiber (its "
+                        "ends tied: u_top = R_z(θ) u_bottom + δ e_z, θ the twist, free or held "
+                        "by end_rotation) instead of a fiber with clamped and rigid ends", ("bool",))
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,9 @@ class Periodic(_Section):
     section_name = "periodic"
     angle: float = _f(45.0, "degrees of coil arc the cell spans (its element layers: per_turn × "
                       "angle / 360, at least one)", real(0, 180, lo_open=True))
+    torque_free: bool = _f(False, "free the coil's rotation about its axis (per turn, a second "
+                           "global unknown; rotation_deg in the curve) instead of holding it as "
+                           "clamped ends do", ("bool",))
 
 
 @dataclass(frozen=True)

@@ -298,6 +298,8 @@ class FiberModel(SolidModel):
 
     @classmethod
     def build(cls, cfg: Config) -> "FiberModel":
+        if cfg.fiber.periodic and cls is FiberModel:
+            return PeriodicFiberModel.build(cfg)
         g, ms = cfg.geometry, cfg.mesh
         t0 = time.perf_counter()
         length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
@@ -379,7 +381,7 @@ class PeriodicModel(SolidModel):
 
     @classmethod
     def build(cls, cfg: Config) -> "PeriodicModel":
-        from .periodic import PeriodicStructure
+        from .periodic import PeriodicStructure, RotatingPeriodicStructure
 
         g, ms = cfg.geometry, cfg.mesh
         t0 = time.perf_counter()
@@ -395,9 +397,9 @@ class PeriodicModel(SolidModel):
         Q = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         front, back = mesh.node_groups["bottom"], mesh.node_groups["top"]
         gauge = int(front[np.argmin(np.linalg.norm(mesh.nodes[front] - centerline.point(0.0), axis=1))])
-        structure = PeriodicStructure(mesh.nodes, blocks, front, back, Q, turns, g.pitch * turns, gauge,
-                                      cfg.material.thermal_measure == "gradient",
-                                      cfg.loading.mode == "isometric")
+        kind = RotatingPeriodicStructure if cfg.periodic.torque_free else PeriodicStructure
+        structure = kind(mesh.nodes, blocks, front, back, Q, turns, g.pitch * turns, gauge,
+                         cfg.material.thermal_measure == "gradient", cfg.loading.mode == "isometric")
         return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
                    core_material(cfg), mesh_seconds, 1.0)
 
@@ -417,6 +419,46 @@ class PeriodicModel(SolidModel):
         k0, k1 = g.pitch / (2 * math.pi), self.length_of(state) / (2 * math.pi)
         tau = lambda R, k: g.sign * k / (R * R + k * k)  # noqa: E731
         return {"coil_diameter": 2.0 * R1, "twist_per_length": tau(R1, k1) - tau(g.coil_radius, k0)}, {}
+
+
+@dataclass
+class PeriodicFiberModel(FiberModel):
+    """A translation-periodic segment of an infinitely long straight twisted fiber (`fiber.periodic
+    = true`): the top face follows the bottom one, u_top = R_z(θ)(X_bottom + u_bottom) − X_top +
+    (L + δ) e_z, with the length change δ and (with `end_rotation = "free"`) the twist θ as
+    global unknowns; no end effects, so the whole segment is the layered cylinder's state."""
+
+    @classmethod
+    def build(cls, cfg: Config) -> "PeriodicFiberModel":
+        from .periodic import PeriodicStructure, RotatingPeriodicStructure
+
+        g, ms = cfg.geometry, cfg.mesh
+        t0 = time.perf_counter()
+        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
+        centerline = Straight(length)
+        mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
+                          ms.per_annulus, cfg.fiber.layers, ms.element)
+        mesh_seconds = time.perf_counter() - t0
+        blocks, frames, cores = _quadrature(cfg, centerline, mesh)
+        front, back = mesh.node_groups["bottom"], mesh.node_groups["top"]
+        X = mesh.nodes[front]
+        centre = int(front[np.argmin(np.linalg.norm(X, axis=1))])
+        on_x = int(front[np.argmax(X[:, 0] - 1e3 * np.abs(X[:, 1]))])  # on the +x axis, the rim
+        # translation-periodic: all three translations and the rotation about z are left free
+        gauge = ((centre, 0), (centre, 1), (centre, 2), (on_x, 1))
+        kind = RotatingPeriodicStructure if cfg.fiber.end_rotation == "free" else PeriodicStructure
+        structure = kind(mesh.nodes, blocks, front, back, np.eye(3), 1.0, length, centre,
+                         cfg.material.thermal_measure == "gradient", cfg.loading.mode == "isometric",
+                         gauge)
+        return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
+                   core_material(cfg), mesh_seconds, 1.0)
+
+    def measures(self, state: State, evaluation: Assembled):
+        """Axial strain δ/L, twist rate θ/L (rad/mm) and the torque about z (N·mm; the held
+        torque with end_rotation = 'fixed')."""
+        L = self.length
+        return dict(twist_rate=float(state.psi[2]) / L, axial_strain=float(state.u_ref[2]) / L,
+                    torque=float(evaluation.reaction[5])), {}
 
 
 MODEL_KINDS: dict[str, type[SolidModel]] = {"coil": CoilModel, "fiber": FiberModel, "periodic": PeriodicModel}

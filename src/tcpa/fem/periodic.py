@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 
 from .assembly import Assembled, QuadratureBlock, State, Structure, csr_view
 
-__all__ = ["PeriodicStructure", "screw_partners"]
+__all__ = ["PeriodicStructure", "RotatingPeriodicStructure", "screw_partners"]
 
 
 def screw_partners(nodes: np.ndarray, front: np.ndarray, back: np.ndarray, Q: np.ndarray,
@@ -46,11 +46,16 @@ class PeriodicStructure:
     but the back face's, then δ (mm, the change of the pitch). A `State` holds every node's
     displacement (the back face's placed by `apply_reference`) and δ as u_ref[2]."""
 
+    n_globals = 1  #: global unknowns after the nodal ones: δ
+
     def __init__(self, nodes: np.ndarray, blocks: list[QuadratureBlock], front: np.ndarray,
                  back: np.ndarray, Q: np.ndarray, fraction: float, rise: float, gauge_node: int,
-                 gradient_split: bool = False, hold_pitch: bool = False):
-        """fraction: f = Θ / 2π; rise: the segment's undeformed rise (mm); gauge_node: the node
-        whose u_y and u_z are held; hold_pitch: δ held (isometric)."""
+                 gradient_split: bool = False, hold_pitch: bool = False,
+                 gauge: tuple[tuple[int, int], ...] | None = None):
+        """fraction: f = Θ / 2π (1 for a straight segment); rise: the segment's undeformed rise
+        (mm); gauge_node: the reference node (the front face's centre); gauge: the (node,
+        component) pairs held against the rigid motions the constraint leaves (default u_y, u_z
+        of gauge_node); hold_pitch: δ held (isometric)."""
         n = len(nodes)
         self.nodes, self.blocks, self.Q, self.fraction = nodes, blocks, np.asarray(Q, float), fraction
         self.symmetric = not gradient_split
@@ -67,13 +72,16 @@ class PeriodicStructure:
         red = -np.ones(n, dtype=np.int64)
         red[self.free_nodes] = np.arange(len(self.free_nodes))
         self.rp = 3 * len(self.free_nodes)  #: δ's index
-        self.n_dofs = self.rp + 1
+        self.n_dofs = self.rp + self.n_globals
+        self.rise = rise
+        self._red = red
         # the unconstrained body: every node free, the (unused) reference point held
         self.full = Structure(nodes, blocks, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
                               np.zeros(3), np.ones(6, dtype=bool), gradient_split)
         self.T = self._transformation(red)
         self._pattern()
-        held = [3 * red[gauge_node] + 1, 3 * red[gauge_node] + 2] + ([self.rp] if hold_pitch else [])
+        gauge = gauge if gauge is not None else ((gauge_node, 1), (gauge_node, 2))
+        held = [3 * red[node] + k for node, k in gauge] + ([self.rp] if hold_pitch else [])
         self.held = np.array(held, dtype=np.int64)
         row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
         is_held = np.zeros(self.n_dofs, dtype=bool)
@@ -82,7 +90,8 @@ class PeriodicStructure:
         self._held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
 
     def _transformation(self, red: np.ndarray) -> sp.csr_matrix:
-        """T: full DOFs (3 per node, then the unused reference point's 6) from the reduced."""
+        """T: full DOFs (3 per node, then the unused reference point's 6) from the reduced (a
+        subclass adds columns: sp.csr_matrix with shape (full, n_dofs))."""
         rows, cols, vals = [], [], []
         f = self.free_nodes
         for k in range(3):
@@ -92,15 +101,21 @@ class PeriodicStructure:
         p = red[self.partner]
         for a in range(3):
             for b in range(3):
-                if self.Q[a, b] != 0.0:
+                # a rotation about z: the horizontal 2×2 block and zz (kept even where zero, so
+                # that the structure holds any rotation angle)
+                if (a < 2 and b < 2) or (a == b == 2) or self.Q[a, b] != 0.0:
                     rows.append(3 * self.back + a)
                     cols.append(3 * p + b)
                     vals.append(np.full(len(p), self.Q[a, b]))
         rows.append(3 * self.back + 2)
         cols.append(np.full(len(self.back), self.rp))
         vals.append(np.full(len(self.back), self.fraction))
+        rows, cols, vals = self._extra_columns(rows, cols, vals)
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                              shape=(self.full.n_dofs, self.n_dofs))
+
+    def _extra_columns(self, rows, cols, vals):
+        return rows, cols, vals
 
     def _pattern(self) -> None:
         """The reduced pattern of Tᵀ K T and the sparse map A with K_red.data = A @ K.data."""
@@ -161,6 +176,9 @@ class PeriodicStructure:
         energy = a.energy - self.fraction * F * float(state.u_ref[2])
         reaction = np.zeros(6)
         reaction[2] = r[self.rp] / self.fraction  # N: the axial force's imbalance (held: F_held - F)
+        g = a.residual[: 3 * len(self.nodes)].reshape(-1, 3)[self.back]
+        y = (self.nodes[self.partner] + state.u[self.partner]) @ self.Q.T
+        reaction[5] = float((g[:, 1] * y[:, 0] - g[:, 0] * y[:, 1]).sum())  # N·mm: the held torque
         data = None
         if want_tangent:
             data = self._A @ a.tangent
@@ -174,3 +192,127 @@ class PeriodicStructure:
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data[self._upper], self._upper_indices, self._upper_indptr)
+
+
+def _rz(theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R_z(θ) and its first and second derivatives."""
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    dR = np.array([[-s, -c, 0.0], [c, -s, 0.0], [0.0, 0.0, 0.0]])
+    ddR = np.array([[-c, s, 0.0], [-s, -c, 0.0], [0.0, 0.0, 0.0]])
+    return R, dR, ddR
+
+
+class RotatingPeriodicStructure(PeriodicStructure):
+    """The cell with the rotation about the axis free: a second global unknown φ (rad per
+    turn; per segment f φ) whose conjugate is the axial torque (zero: the torque-free cell, or
+    the straight segment's free twist), stored as state.psi[2]:
+
+        x_back = R_z(f φ) Q x_front + (rise + f δ) e_z,   x = X + u.
+
+    The constraint is non-linear in φ: the reduced residual is Jᵀ r with J = ∂u/∂q at the
+    state, and the tangent Jᵀ K J plus the constraint's geometric stiffness Σ_b r_b · ∂²u_b/∂q²
+    (its φφ and φ–u_front terms), mapped onto the pattern of the structure of J."""
+
+    n_globals = 2
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fixed_ref = self.fixed_ref.copy()
+        self.fixed_ref[5] = False
+        self._keys = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr)) * self.n_dofs + self.indices
+        p = self._red[self.partner]
+        self._front_dofs = 3 * p[:, None] + np.arange(3)  # (n_back, 3) reduced DOFs of the partners
+
+    def _extra_columns(self, rows, cols, vals):
+        # the φ column's structure (values set per state): the back nodes' x and y rows
+        for a in range(2):
+            rows.append(3 * self.back + a)
+            cols.append(np.full(len(self.back), self.rp + 1))
+            vals.append(np.ones(len(self.back)))
+        return rows, cols, vals
+
+    def _pattern(self) -> None:
+        super()._pattern()
+        # the φ–front coupling of the geometric stiffness: already in Jᵀ K J's structure (a back
+        # node's φ row couples to everything its element couples to, its partner included)
+
+    def _jacobian(self, state: State) -> sp.csr_matrix:
+        """J = ∂u_full/∂q at the state (the structure of T, with the rotation's values)."""
+        f = self.fraction
+        R, dR, _ = _rz(f * state.psi[2])
+        RQ = R @ self.Q
+        y = (self.nodes[self.partner] + state.u[self.partner]) @ self.Q.T  # Q x_front
+        dphi = f * (y @ dR.T)  # ∂u_back/∂φ
+        T = self.T.copy()
+        T.data = T.data.copy()
+        rows = np.repeat(np.arange(T.shape[0]), np.diff(T.indptr))
+        node, comp = rows // 3, rows % 3
+        is_back = np.zeros(self.full.n_dofs // 3 + 2, dtype=bool)
+        is_back[self.back] = True
+        back_index = -np.ones(len(is_back), dtype=np.int64)
+        back_index[self.back] = np.arange(len(self.back))
+        sel = is_back[node] & (rows < 3 * len(self.nodes))
+        k = back_index[node[sel]]
+        col = T.indices[sel]
+        a = comp[sel]
+        vals = np.empty(len(k))
+        phi_col = col == self.rp + 1
+        d_col = col == self.rp
+        nod = ~(phi_col | d_col)
+        vals[phi_col] = dphi[k[phi_col], a[phi_col]]
+        vals[d_col] = f
+        b = (col[nod] - 3 * self._red[self.partner][k[nod]])
+        vals[nod] = RQ[a[nod], b]
+        T.data[np.flatnonzero(sel)] = vals
+        return T
+
+    def apply_reference(self, state: State) -> None:
+        R, _, _ = _rz(self.fraction * state.psi[2])
+        x_front = self.nodes[self.partner] + state.u[self.partner]
+        x_back = x_front @ (R @ self.Q).T + np.array([0.0, 0.0, self.rise + self.fraction * state.u_ref[2]])
+        state.u[self.back] = x_back - self.nodes[self.back]
+
+    def update(self, state: State, du: np.ndarray, step: float = 1.0) -> State:
+        new = state.copy()
+        d = step * du
+        new.u[self.free_nodes] += d[: self.rp].reshape(-1, 3)
+        new.u_ref[2] += d[self.rp]
+        new.psi[2] += d[self.rp + 1]
+        self.apply_reference(new)
+        return new
+
+    def assemble(self, state: State, C, Eth, ref_force: np.ndarray, want_tangent: bool = True) -> Assembled:
+        f = self.fraction
+        a = self.full.assemble(state, C, Eth, np.zeros(3), want_tangent)
+        J = self._jacobian(state)
+        r_full = a.residual
+        r = J.T @ r_full
+        F = float(ref_force[2])
+        r[self.rp] -= f * F
+        energy = a.energy - f * F * float(state.u_ref[2])
+        reaction = np.zeros(6)
+        reaction[2] = r[self.rp] / f
+        reaction[5] = r[self.rp + 1] / f  # N·mm: the axial torque's imbalance
+        data = None
+        if want_tangent:
+            K = self.full.matrix(a.tangent)
+            P = (J.T @ K @ J).tocoo()
+            # the constraint's geometric stiffness
+            R, dR, ddR = _rz(f * state.psi[2])
+            y = (self.nodes[self.partner] + state.u[self.partner]) @ self.Q.T
+            g = r_full[: 3 * len(self.nodes)].reshape(-1, 3)[self.back]  # back nodes' forces
+            G_pp = f * f * float(np.einsum("bi,bi->", g, y @ ddR.T))
+            G_pf = f * (g @ dR) @ self.Q  # (n_back, 3): ∂/∂u_front of g · ∂u_b/∂φ
+            rows = np.concatenate([P.row, [self.rp + 1], np.full(G_pf.size, self.rp + 1), self._front_dofs.ravel()])
+            cols = np.concatenate([P.col, [self.rp + 1], self._front_dofs.ravel(), np.full(G_pf.size, self.rp + 1)])
+            vals = np.concatenate([P.data, [G_pp], G_pf.ravel(), G_pf.ravel()])
+            keys = rows * self.n_dofs + cols
+            pos = np.searchsorted(self._keys, keys)
+            if (pos >= len(self._keys)).any() or (self._keys[np.minimum(pos, len(self._keys) - 1)] != keys).any():
+                raise AssertionError("periodic cell: a tangent entry outside the pattern")
+            data = np.bincount(pos, weights=vals, minlength=len(self._keys))
+            data[self._held_pos] = 0.0
+            data[self._held_diag] = 1.0
+        r[self.held] = 0.0
+        return Assembled(r, data, energy, reaction, np.inf, a.force_scale)

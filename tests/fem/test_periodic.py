@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import tcpa
-from tcpa.fem.model import PeriodicModel, build_model
+from tcpa.fem.cells import PeriodicModel
+from tcpa.fem.model import build_model
 
 CELL = {"model.kind": "periodic", "contact.enabled": False, "output.xdmf": False,
         "loading.T_end": 63.0, "loading.temperature_step": 20.0, "loading.load_increments": 1}

@@ -180,7 +180,7 @@ def run(cfg: Config, out_dir: str | Path, progress: bool = True, resume: bool = 
     checkpoint = None
     if resume and ckpt_path.exists():
         checkpoint = Checkpoint.load(ckpt_path, config_hash(resolve(cfg)))
-    observers = [ResultWriter(out, cfg.output.xdmf, cfg.output.plot),
-                 Checkpointer(ckpt_path, cfg.output.xdmf)]
+    writer = ResultWriter(out, cfg.output.xdmf, cfg.output.plot)
+    observers = [writer, Checkpointer(ckpt_path, writer)]
     return simulate(cfg, progress=progress, observers=observers, resume=checkpoint, budget_s=budget_s,
                     keep_fields=False)

@@ -105,3 +105,28 @@ def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_pa
     assert np.array_equal(disk[-1].point_data["displacement"], res.state.u)
     assert [c.type for c in mem[0].cells] == [c.type for c in disk[0].cells]
     assert np.array_equal(back.state.u, res.state.u)
+
+
+@pytest.mark.parametrize("n", [4, 49])
+def test_the_loaded_length_is_found_whatever_the_load_increments(n):
+    # schedule(0, 1, 1/49) ends a hair below 1: the end of the load step is found all the same
+    from tcpa.solve.stepping import schedule
+
+    assert abs(schedule(0.0, 1.0, 1.0 / n)[-1] - 1.0) < 1e-12
+    cfg = load_config(LEGACY / "case.toml").replace(**{"loading.load_increments": n, "loading.T_end": 33.0})
+    res = tcpa.simulate(cfg, keep_fields=False)
+    assert res.summary["length_loaded_mm"] is not None
+    assert res.curve["stroke_percent"].notna().all()
+    assert res.curve[res.curve["step"] == 1]["stroke_percent"].iloc[-1] == 0.0
+
+
+def test_a_resume_keeps_no_more_field_steps_than_the_file_holds(tmp_path):
+    from tcpa.results import FieldWriter
+
+    pts = np.zeros((10, 3))
+    cells = [("tetra10", np.arange(10)[None, :])]
+    w = FieldWriter(tmp_path / "f.xdmf", pts, cells, {})
+    for k in range(2):
+        w.add(float(k + 1), pts, 23.0)
+    again = FieldWriter(tmp_path / "f.xdmf", pts, cells, {}, keep=5)  # a checkpoint that says 5
+    assert again.times == [1.0, 2.0]

@@ -77,12 +77,12 @@ class CurveRecorder:
                    force=self.model.axial_force(inc.load, inc.evaluation))
         rec.update({c: extra.get(c, math.nan) for c in self.extra})
         self.records.append(rec)
-        if inc.step == 1 and inc.value == 1.0 and self.L_loaded is None:  # the load step's end
+        if inc.step == 1 and abs(inc.value - 1.0) <= 1e-9 and self.L_loaded is None:  # the load step's end
             self.L_loaded = length
         self.point_data = point_data
         if inc.status.stagnated:
             self.stagnated.append({"step": inc.step, "temperature": inc.temperature,
-                                   "residual_N": inc.status.residuals[-1] if inc.status.residuals else None,
+                                   "residual_N": inc.status.accepted_residual,
                                    "message": inc.status.message})
         if self.keep_fields:
             self.fields.append((len(self.records) - 1, inc.temperature, state.u.copy(), point_data))

@@ -152,21 +152,22 @@ class Checkpointer:
     """checkpoint.npz after every converged increment (atomically), keyed by field name so that
     a new curve column shifts nothing; `tcpa run --resume` continues from it."""
 
-    def __init__(self, path: str | Path, with_fields: bool = True):
+    def __init__(self, path: str | Path, fields: "ResultWriter | None" = None):
         self.path = Path(path)
-        self.with_fields = with_fields  #: whether a fields.h5 beside it grows with the increments
+        self.fields = fields  #: the writer whose fields.h5 grows beside it, if any
 
     def start(self, run: RunContext) -> None:
         self.run = run
 
     def on_increment(self, inc) -> None:
         rec = self.run.recorder
+        writer = self.fields.fields if self.fields is not None else None
         save_checkpoint(self.path, self.run.key, rec.records, rec.extra, rec.L_loaded, inc,
-                        self.with_fields)
+                        len(writer.times) if writer is not None else 0)
 
 
 def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str, ...],
-                    L_loaded: float | None, inc, with_fields: bool) -> None:
+                    L_loaded: float | None, inc, n_fields: int) -> None:
     """checkpoint.npz of a converged increment: the curve's records by column (the common ones
     and the model's extra), the loaded length (mm), where the steps stand, the state and the
     predictor's previous state."""
@@ -175,7 +176,7 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     state = inc.state
     arrays.update(key=np.array(key), L_loaded=np.array([] if L_loaded is None else [L_loaded]),
                   step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
-                  psi=state.psi, n_fields=np.array(len(records) if with_fields else 0))
+                  psi=state.psi, n_fields=np.array(n_fields))
     if inc.previous is not None:
         arrays.update(prev_value=np.array(inc.previous[0]), prev_u=inc.previous[1].u,
                       prev_u_ref=inc.previous[1].u_ref, prev_psi=inc.previous[1].psi)

@@ -4,7 +4,6 @@ blocked force; with a cooling step, how far the cycle closes."""
 
 from __future__ import annotations
 
-import math
 
 __all__ = ["performance"]
 
@@ -22,10 +21,12 @@ def performance(curve, mode: str, load: float, T_end: float, area: float, fiber_
         return out
     L_loaded = float(loaded["length"].iloc[-1])
     if mode == "isotonic":
-        L_hot = float(heat["length"].iloc[-1]) if len(heat) else math.nan
-        work = load * (L_loaded - L_hot)  # N·mm = mJ
-        out.update(load_N=load, length_loaded_mm=L_loaded, length_hot_mm=L_hot, work_mJ=work,
-                   specific_work_J_per_kg=work * 1e-3 / fiber_mass_kg)
+        out.update(load_N=load, length_loaded_mm=L_loaded)
+        if len(heat):
+            L_hot = float(heat["length"].iloc[-1])
+            work = load * (L_loaded - L_hot)  # N·mm = mJ
+            out.update(length_hot_mm=L_hot, work_mJ=work,
+                       specific_work_J_per_kg=work * 1e-3 / fiber_mass_kg)
     else:
         passive = float(loaded["force"].iloc[-1])
         out.update(passive_force_N=passive, passive_stress_MPa=passive / area)

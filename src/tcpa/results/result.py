@@ -142,9 +142,10 @@ class Result:
         writer.finish(self)
         if self._last is not None and self._history is not None:
             extra = tuple(c for c in self.curve.columns if c not in CURVE_COLUMNS)
+            written = len(writer.fields.times) if writer.fields is not None else 0
             save_checkpoint(out / "checkpoint.npz", self._key, _records(self.curve), extra,
                             self.summary.get("length_loaded_mm"), self._last,
-                            self.config.output.xdmf and len(self._history) == len(self.curve))
+                            written if written == len(self.curve) else 0)
         return out
 
 

@@ -41,6 +41,10 @@ class FieldWriter:
         self.topology_size = len(topo)
         if keep and self.h5_path.exists():
             with h5py.File(self.h5_path, "a") as h5:
+                present = 0  # the steps there, from step_0 without a gap
+                while f"step_{present}" in h5:
+                    present += 1
+                keep = min(keep, present)
                 for name in list(h5):
                     if name.startswith("step_") and int(name[5:]) >= keep:
                         del h5[name]

@@ -33,6 +33,7 @@ class NewtonStatus:
     message: str = ""
     evaluation: Any = None  #: the problem's evaluation at the returned state, when converged
     stagnated: bool = False  #: converged by accepting a stalled residual (see accept_stagnation)
+    accepted_residual: float | None = None  #: N, the residual of the iterate accepted so
 
 
 def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
@@ -140,6 +141,7 @@ def _stalled(state, status: NewtonStatus, best, opts: Solver, accept: bool):
         level = float(getattr(ev, "force_scale", 0.0))
         if rn <= opts.stagnation_rtol * level:
             status.converged, status.stagnated, status.evaluation = True, True, ev
+            status.accepted_residual = rn
             status.message = (f"accepted a stalled residual {rn:.3g} N <= {opts.stagnation_rtol:g} × "
                               f"the force level {level:.3g} N ({status.message})")
             return trial, status

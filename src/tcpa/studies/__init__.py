@@ -138,14 +138,18 @@ def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | Non
         return {"status": "reused", "key": key, "wall_s": 0.0, "summary": s}
     prior = pack(out) if (out / "checkpoint.npz").exists() else None
     res = execute_variant(doc, threads, budget_s, prior, fields)
-    unpack(res.pop("files"), out)
+    unpack(res.pop("files"), out, replace=True)
     return res
 
 
 def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
     """A variant whose resolved config is that of another (already run, `primary` its result):
     its files are copied from src to dst on the client rather than computed again."""
-    if primary.get("status") == "failed":
+    if primary.get("status") == "failed":  # nothing of an earlier run may stand for it
+        if Path(dst).is_dir():
+            for f in Path(dst).iterdir():
+                if f.is_file():
+                    f.unlink()
         return {**primary, "error": f"same config as {source_name}, which failed: {primary.get('error', '')}"}
     Path(dst).mkdir(parents=True, exist_ok=True)
     for f in Path(src).iterdir():
@@ -292,7 +296,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
             study, name, folder, key = futures[fut]
             try:
                 res = fut.result()
-                unpack(res.pop("files"), folder)
+                unpack(res.pop("files"), folder, replace=True)
                 fut.release()  # its data is on the client now: a worker lost later costs nothing
             except Exception as exc:  # noqa: BLE001 - lost workers past the retries: report, go on
                 res = {"status": "failed", "key": key, "error": f"{type(exc).__name__}: {exc}",

@@ -35,10 +35,16 @@ def pack(folder: Path, fields: bool = True) -> dict[str, bytes]:
             if f.is_file() and not f.name.startswith(".") and (fields or f.name not in FIELD_FILES)}
 
 
-def unpack(files: dict[str, bytes], folder: Path) -> int:
-    """Write packed files into folder (each atomically); returns the bytes received."""
+def unpack(files: dict[str, bytes], folder: Path, replace: bool = False) -> int:
+    """Write packed files into folder (each atomically); with replace, the folder's other files
+    (an earlier run's fields or pictures) are removed first, so that it holds this result alone.
+    Returns the bytes received."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    if replace:
+        for f in folder.iterdir():
+            if f.is_file() and f.name not in files:
+                f.unlink()
     for name, blob in files.items():
         write_atomic(folder / Path(name).name, zlib.decompress(blob))
     return sum(len(b) for b in files.values())

@@ -208,7 +208,7 @@ def write_outputs(study, root: Path, results: dict[str, dict], wall: float) -> l
         lines += ["", "Failed variants (their converged increments are in their folders):"]
         lines += [f"- {n}: {results[n].get('error', '')}" for n in failed]
     perf = {name: (res.get("summary") or {}).get("performance") for name, res in results.items()}
-    perf = {n: p for n, p in perf.items() if p}
+    perf = {n: p for n, p in perf.items() if p and (p["mode"] != "isotonic" or "work_mJ" in p)}
     if perf and all(p["mode"] == "isotonic" for p in perf.values()) and len({p["load_N"] for p in perf.values()}) > 1:
         lines += _load_stroke(perf)
         _plot_load_stroke(study, root / "load_stroke.png", perf)

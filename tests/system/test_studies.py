@@ -15,7 +15,7 @@ from tcpa.studies import load_study, run_study, run_variant
 from tests.support import COARSE_COIL
 
 
-def _coarse(T_end: float, T_end_long: float, *extra_variants: dict) -> str:
+def _coarse(T_end: float, T_end_long: float, *extra_variants: dict, step_long: float = 2.0) -> str:
     """A two-variant chirality study of the coarse coil (heterochiral heated to T_end_long in
     finer steps), with any extra variants."""
     import tomli_w
@@ -28,7 +28,7 @@ def _coarse(T_end: float, T_end_long: float, *extra_variants: dict) -> str:
                  "output": {"render": False}},  # the timing of the kill test leaves no room for it
         "variant": [{"name": "homochiral", "twist": {"chirality": "homochiral"}},
                     {"name": "heterochiral", "twist": {"chirality": "heterochiral"},
-                     "loading": {"T_end": T_end_long, "temperature_step": 2.0}},
+                     "loading": {"T_end": T_end_long, "temperature_step": step_long}},
                     *extra_variants]})
 
 
@@ -82,7 +82,9 @@ def test_variants_of_the_same_config_run_once(tmp_path):
 @pytest.mark.slow
 def test_killed_study_resumes_without_recomputing_the_finished_variant(tmp_path):
     p = tmp_path / "mini.toml"
-    p.write_text(_coarse(33.0, 200.0))
+    # the long variant runs long enough (~350 increments) that it is still under way when the
+    # study is killed, even with the kernels compiling first in a fresh checkout
+    p.write_text(_coarse(33.0, 200.0, step_long=0.5))
     root = tmp_path / "out" / "mini"
     cmd = [sys.executable, "-m", "tcpa.cli", "study", str(p), "-o", str(tmp_path / "out"), "--workers", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)

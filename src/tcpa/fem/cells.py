@@ -12,11 +12,10 @@ from typing import ClassVar
 import numpy as np
 
 from ..config import Config
-from ..geometry import Helix, Straight
+from ..geometry import Helix
 from ..materials import core_material, fiber_material
-from ..mesh import swept_mesh
 from .assembly import Assembled, State
-from .model import FiberModel, SolidModel, _quadrature
+from .model import FiberModel, SolidModel, _quadrature, helix_layers, straight_fiber, swept
 
 __all__ = ["PeriodicFiberModel", "PeriodicModel"]
 
@@ -45,20 +44,16 @@ class PeriodicModel(SolidModel):
 
     @classmethod
     def build(cls, cfg: Config) -> "PeriodicModel":
-        from .periodic import PeriodicStructure, RotatingPeriodicStructure
+        from .periodic import PeriodicStructure, RotatingPeriodicStructure, rotation_z
 
-        g, ms = cfg.geometry, cfg.mesh
+        g = cfg.geometry
         t0 = time.perf_counter()
         turns = cfg.periodic.angle / 360.0
         centerline = Helix(g.coil_radius, g.pitch, g.sign, turns)
-        layers = max(1, int(np.ceil(ms.per_turn * turns - 1e-9)))
-        mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
-                          ms.per_annulus, layers, ms.element)
+        mesh = swept(cfg, centerline, helix_layers(cfg, turns))
         mesh_seconds = time.perf_counter() - t0
         blocks, frames, cores = _quadrature(cfg, centerline, mesh)
-        theta = 2.0 * math.pi * turns * g.sign
-        c, s = math.cos(theta), math.sin(theta)
-        Q = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        Q = rotation_z(2.0 * math.pi * turns * g.sign)
         front, back = mesh.node_groups["bottom"], mesh.node_groups["top"]
         gauge = int(front[np.argmin(np.linalg.norm(mesh.nodes[front] - centerline.point(0.0), axis=1))])
         kind = RotatingPeriodicStructure if cfg.periodic.torque_free else PeriodicStructure
@@ -96,13 +91,11 @@ class PeriodicFiberModel(FiberModel):
     def build(cls, cfg: Config) -> "PeriodicFiberModel":
         from .periodic import PeriodicStructure, RotatingPeriodicStructure
 
-        g, ms = cfg.geometry, cfg.mesh
         t0 = time.perf_counter()
-        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
-        centerline = Straight(length)
-        mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
-                          ms.per_annulus, cfg.fiber.layers, ms.element)
+        centerline = straight_fiber(cfg)
+        mesh = swept(cfg, centerline, cfg.fiber.layers)
         mesh_seconds = time.perf_counter() - t0
+        length = centerline.length
         blocks, frames, cores = _quadrature(cfg, centerline, mesh)
         front, back = mesh.node_groups["bottom"], mesh.node_groups["top"]
         X = mesh.nodes[front]

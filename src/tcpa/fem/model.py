@@ -235,13 +235,11 @@ class CoilModel(SolidModel):
         g, ms = cfg.geometry, cfg.mesh
         t0 = time.perf_counter()
         centerline = Helix(g.coil_radius, g.pitch, g.sign, g.turns)
-        layers = max(1, int(np.ceil(ms.per_turn * g.turns - 1e-9)))
         if ms.kind == "tet":
             mesh = tet_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
                             ms.per_annulus, ms.per_turn)
         else:
-            mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius,
-                              ms.around, ms.per_annulus, layers, ms.element)
+            mesh = swept(cfg, centerline, helix_layers(cfg, g.turns))
         mesh_seconds = time.perf_counter() - t0
         blocks, frames, cores = _quadrature(cfg, centerline, mesh)
         fixed = np.zeros(6, dtype=bool)
@@ -302,13 +300,11 @@ class FiberModel(SolidModel):
             from .cells import PeriodicFiberModel
 
             return PeriodicFiberModel.build(cfg)
-        g, ms = cfg.geometry, cfg.mesh
         t0 = time.perf_counter()
-        length = cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius
-        centerline = Straight(length)
-        mesh = swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
-                          ms.per_annulus, cfg.fiber.layers, ms.element)
+        centerline = straight_fiber(cfg)
+        mesh = swept(cfg, centerline, cfg.fiber.layers)
         mesh_seconds = time.perf_counter() - t0
+        length = centerline.length
         blocks, frames, cores = _quadrature(cfg, centerline, mesh)
         fixed = np.zeros(6, dtype=bool)
         fixed[[0, 1, 3, 4]] = True  # by symmetry; u_z and (if free) the rotation about z remain
@@ -363,6 +359,25 @@ def _model_kinds() -> dict[str, type[SolidModel]]:
     from .cells import PeriodicModel
 
     return {"coil": CoilModel, "fiber": FiberModel, "periodic": PeriodicModel}
+
+
+def swept(cfg: Config, centerline, layers: int) -> FiberMesh:
+    """cfg's fiber section (annuli, core, divisions, element) swept along centerline in
+    `layers` element layers."""
+    g, ms = cfg.geometry, cfg.mesh
+    return swept_mesh(centerline, g.fiber_radius, cfg.twist.partitions, cfg.core.radius, ms.around,
+                      ms.per_annulus, layers, ms.element)
+
+
+def helix_layers(cfg: Config, turns: float) -> int:
+    """Element layers of `turns` turns of the coil at mesh.per_turn (at least one)."""
+    return max(1, int(np.ceil(cfg.mesh.per_turn * turns - 1e-9)))
+
+
+def straight_fiber(cfg: Config) -> Straight:
+    """The straight fiber's centerline: fiber.length, or 40 r_f where unset (mm)."""
+    g = cfg.geometry
+    return Straight(cfg.fiber.length if cfg.fiber.length is not None else 40.0 * g.fiber_radius)
 
 
 def _quadrature(cfg: Config, centerline, mesh: FiberMesh):

@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 
 from .assembly import Assembled, QuadratureBlock, State, Structure, csr_view
 
-__all__ = ["PeriodicStructure", "RotatingPeriodicStructure", "screw_partners"]
+__all__ = ["PeriodicStructure", "RotatingPeriodicStructure", "rotation_z", "screw_partners"]
 
 
 def screw_partners(nodes: np.ndarray, front: np.ndarray, back: np.ndarray, Q: np.ndarray,
@@ -192,6 +192,11 @@ class PeriodicStructure:
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data[self._upper], self._upper_indices, self._upper_indptr)
+
+
+def rotation_z(theta: float) -> np.ndarray:
+    """R_z(θ), the rotation by θ (rad) about the coil axis."""
+    return _rz(theta)[0]
 
 
 def _rz(theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

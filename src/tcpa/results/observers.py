@@ -17,7 +17,7 @@ import numpy as np
 from ..config import Config, to_toml
 from .curve import RECORD_COLUMNS, CurveRecorder
 from .files import plot_stroke, write_atomic, write_curve, write_json
-from .xdmf import FieldWriter
+from .xdmf import FieldWriter, mesh_cells
 
 __all__ = ["Checkpoint", "Checkpointer", "ResultWriter", "ResumeError", "RunContext"]
 
@@ -63,12 +63,9 @@ class ResultWriter:
 
     def open_fields(self, model, keep: int) -> None:
         """Start fields.xdmf + .h5 (keep > 0: reopen a resumed run's, keeping that many)."""
-        blocks = model.mesh.blocks
-        self.fields = FieldWriter(
-            self.out / "fields.xdmf", model.mesh.nodes, [(eb.kind, eb.connectivity) for eb in blocks],
-            {"annulus": [eb.annulus.astype(np.int64) for eb in blocks],
-             "core": [eb.core.astype(np.int64) for eb in blocks], "a1": model.element_axis()},
-            keep=keep, point_fields=tuple(model.field_names))
+        cells, cell_data = mesh_cells(model)
+        self.fields = FieldWriter(self.out / "fields.xdmf", model.mesh.nodes, cells, cell_data,
+                                  keep=keep, point_fields=tuple(model.field_names))
 
     def on_increment(self, inc) -> None:
         rec = self.run.recorder

@@ -14,7 +14,7 @@ import numpy as np
 from ..config import Config
 from .curve import DERIVED_COLUMNS
 from .files import CURVE_COLUMNS, INTEGER_COLUMNS, read_curve, stroke_axes, write_curve
-from .xdmf import meshio_module, read_fields
+from .xdmf import mesh_cells, meshio_module, read_fields
 
 __all__ = ["Result", "load"]
 
@@ -111,14 +111,9 @@ class Result:
         return meshes[-1] if final and meshes else (None if final else meshes)
 
     def _mesh(self, T: float, u: np.ndarray, point_data: dict):
-        meshio = meshio_module()
-        model = self.model
-        blocks = model.mesh.blocks
+        cells, cell_data = mesh_cells(self.model)
         pd = {"displacement": u, "temperature": np.full(len(u), T), **point_data}
-        cd = {"annulus": [eb.annulus.astype(np.int64) for eb in blocks],
-              "core": [eb.core.astype(np.int64) for eb in blocks], "a1": model.element_axis()}
-        return meshio.Mesh(model.mesh.nodes, [(eb.kind, eb.connectivity) for eb in blocks],
-                           point_data=pd, cell_data=cd)
+        return meshio_module().Mesh(self.model.mesh.nodes, cells, point_data=pd, cell_data=cell_data)
 
     def save(self, out_dir: str | Path) -> Path:
         """Write the result folder `tcpa run` writes: curve.csv, summary.json, stroke.png,

@@ -9,7 +9,16 @@ import numpy as np
 
 from .files import write_atomic
 
-__all__ = ["FieldWriter", "meshio_module", "read_fields"]
+__all__ = ["FieldWriter", "mesh_cells", "meshio_module", "read_fields"]
+
+
+def mesh_cells(model) -> tuple[list[tuple[str, np.ndarray]], dict[str, list[np.ndarray]]]:
+    """A model's cell blocks (meshio type, connectivity) and the cell data the field files
+    carry per block: annulus id, core flag and the element's material axis a1."""
+    blocks = model.mesh.blocks
+    return ([(eb.kind, eb.connectivity) for eb in blocks],
+            {"annulus": [eb.annulus.astype(np.int64) for eb in blocks],
+             "core": [eb.core.astype(np.int64) for eb in blocks], "a1": model.element_axis()})
 
 # XDMF 'Mixed' topology codes (node orders as VTK's)
 _XDMF_TYPE = {"tetra10": 0x26, "wedge15": 0x28, "wedge18": 0x29, "hexahedron20": 0x30,

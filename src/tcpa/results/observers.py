@@ -79,7 +79,10 @@ class ResultWriter:
             self.fields.add(float(k + 1), u, T, point_data)
 
     def finish(self, result) -> None:
-        """summary.json, stroke.png (output.plot) and coil.png (output.render)."""
+        """curve.csv once more (an interrupt between the recorder and this writer must not leave
+        it one increment short of the summary), summary.json, stroke.png (output.plot) and
+        coil.png (output.render)."""
+        write_curve(self.out / "curve.csv", result.curve)
         write_json(self.out / "summary.json", result.summary)
         heat = result.curve[(result.curve["step"] == 2) & result.curve["stroke_percent"].notna()]
         if self.plot and len(heat):

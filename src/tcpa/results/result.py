@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import Config
 from .curve import DERIVED_COLUMNS
-from .files import CURVE_COLUMNS, INTEGER_COLUMNS, read_curve, stroke_axes, write_curve
+from .files import CURVE_COLUMNS, INTEGER_COLUMNS, read_curve, stroke_axes
 from .xdmf import mesh_cells, meshio_module, read_fields
 
 __all__ = ["Result", "load"]
@@ -125,7 +125,6 @@ class Result:
         out.mkdir(parents=True, exist_ok=True)
         writer = ResultWriter(out, self.config.output.xdmf, self.config.output.plot)
         writer.write_config(self.config)
-        write_curve(out / "curve.csv", self.curve)
         if self.config.output.xdmf:
             if self._history is not None:
                 writer.open_fields(self.model, 0)

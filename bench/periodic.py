@@ -1,6 +1,7 @@
 """The helical-periodic cell of the default coil (the validation coil's section, 23 → 122 °C in
 the default increments), warm: the whole stroke–temperature curve's wall time, DOF and Newton
-iterations, next to the full 5-turn coil's.
+iterations, with its contact against its images on (the default) and off, next to the full
+5-turn coil's.
 
     python bench/periodic.py [--repeat R] [--full]
 """
@@ -20,20 +21,22 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="also run the full 5-turn coil once")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
-    cfg = tcpa.Config.default().replace(**{"model.kind": "periodic", "contact.enabled": False,
-                                           "output.xdmf": False})
-    tcpa.simulate(cfg, keep_fields=False)  # warm: kernels compiled and loaded
-    best = None
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        res = tcpa.simulate(cfg, keep_fields=False)
-        wall = time.perf_counter() - t0
-        best = wall if best is None else min(best, wall)
-    s = res.summary
-    print(f"cell ({cfg.periodic.angle:g}°, {s['mesh']['layers']} layer): {s['mesh']['dof']} DOF, "
-          f"wall {best:.3f} s (best of {args.repeat}), Newton iterations {s['timings_s']['newton_iterations']}, "
-          f"factorisations {s['timings_s']['factorizations']}, stroke at {cfg.loading.T_end:g} °C "
-          f"{res.final('stroke_percent'):.4f} %")
+    for contact in (True, False):
+        cfg = tcpa.Config.default().replace(**{"model.kind": "periodic", "contact.enabled": contact,
+                                               "output.xdmf": False})
+        tcpa.simulate(cfg, keep_fields=False)  # warm: kernels compiled and loaded
+        best = None
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            res = tcpa.simulate(cfg, keep_fields=False)
+            wall = time.perf_counter() - t0
+            best = wall if best is None else min(best, wall)
+        s = res.summary
+        print(f"cell ({cfg.periodic.angle:g}°, {s['mesh']['layers']} layer, contact "
+              f"{'on' if contact else 'off'}): {s['mesh']['dof']} DOF, wall {best:.3f} s (best of "
+              f"{args.repeat}), Newton iterations {s['timings_s']['newton_iterations']}, "
+              f"factorisations {s['timings_s']['factorizations']}, stroke at {cfg.loading.T_end:g} °C "
+              f"{res.final('stroke_percent'):.4f} %")
     if args.full:
         full = tcpa.Config.default().replace(**{"output.xdmf": False})
         t0 = time.perf_counter()

@@ -144,14 +144,11 @@ def check_config(cfg: Config) -> None:
 
 
 def _check_periodic(cfg: Config) -> None:
-    """What a screw-periodic cell has no meaning for, or does not have yet."""
+    """What a screw-periodic cell has no meaning for."""
     if cfg.loading.end != "paper":
         raise ConfigError("loading.end", cfg.loading.end, "has no meaning for model.kind = 'periodic' "
                           "(the cell has no end; its rotation about the coil axis is held): leave it "
                           "'paper'")
-    if cfg.contact.enabled:
-        raise ConfigError("contact.enabled", True, "must be false with model.kind = 'periodic' "
-                          "(contact of the cell with its own images is not built)")
     if cfg.mesh.kind != "swept":
         raise ConfigError("mesh.kind", cfg.mesh.kind, "must be 'swept' with model.kind = 'periodic' "
                           "(the cell's end faces must match node to node)")

@@ -15,7 +15,8 @@ from ..config import Config
 from ..geometry import Helix
 from ..materials import core_material, fiber_material
 from .assembly import Assembled, State
-from .model import FiberModel, SolidModel, _quadrature, helix_layers, straight_fiber, swept
+from .model import (FiberModel, SolidModel, _quadrature, build_contact, helix_layers, straight_fiber,
+                    swept)
 
 __all__ = ["PeriodicFiberModel", "PeriodicModel"]
 
@@ -26,7 +27,8 @@ class PeriodicModel(SolidModel):
     degrees of the coil, its back face tied to its front face by the coil's screw symmetry, so
     that it gives the interior of an infinitely long coil. Its length is one turn's (the pitch,
     mm); its own columns are the deformed coil diameter (mm) and the fiber's extra twist per
-    length (rad/mm)."""
+    length (rad/mm), and with contact (the cell against its own images, the turns above and
+    below) the full coil's contact columns, the contact force per turn."""
 
     kind: ClassVar[str] = "periodic"
     clamped_group: ClassVar[str] = ""
@@ -57,14 +59,16 @@ class PeriodicModel(SolidModel):
         front, back = mesh.node_groups["bottom"], mesh.node_groups["top"]
         gauge = int(front[np.argmin(np.linalg.norm(mesh.nodes[front] - centerline.point(0.0), axis=1))])
         kind = RotatingPeriodicStructure if cfg.periodic.torque_free else PeriodicStructure
+        contact = image_contact(cfg, mesh, centerline) if cfg.contact.enabled else None
         structure = kind(mesh.nodes, blocks, front, back, Q, turns, g.pitch * turns, gauge,
-                         cfg.material.thermal_measure == "gradient", cfg.loading.mode == "isometric")
+                         cfg.material.thermal_measure == "gradient", cfg.loading.mode == "isometric",
+                         contact=contact)
         return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
                    core_material(cfg), mesh_seconds, 1.0)
 
     @property
     def curve_columns(self) -> tuple[str, ...]:
-        return ("coil_diameter", "twist_per_length")
+        return ("coil_diameter", "twist_per_length") + super().curve_columns
 
     def measures(self, state: State, evaluation: Assembled):
         """coil_diameter: mm, twice the distance of the deformed centreline from the coil axis
@@ -77,7 +81,25 @@ class PeriodicModel(SolidModel):
         g = self.config.geometry
         k0, k1 = g.pitch / (2 * math.pi), self.length_of(state) / (2 * math.pi)
         tau = lambda R, k: g.sign * k / (R * R + k * k)  # noqa: E731
-        return {"coil_diameter": 2.0 * R1, "twist_per_length": tau(R1, k1) - tau(g.coil_radius, k0)}, {}
+        columns = {"coil_diameter": 2.0 * R1, "twist_per_length": tau(R1, k1) - tau(g.coil_radius, k0)}
+        contact_columns, fields = super().measures(state, evaluation)
+        return columns | contact_columns, fields
+
+
+def image_contact(cfg: Config, mesh, centerline):
+    """The cell's contact with its images (tcpa.fem.contact.images): the coil's contact on the
+    cell's surface, with enough segments beside the turns above and below that K segment arcs
+    cover twice the largest face extent plus the search distance."""
+    from .contact.images import ImageContact, image_copies
+
+    base = build_contact(cfg, mesh, centerline)
+    X = mesh.nodes[base.surface.faces]
+    extent = float(np.linalg.norm(X - X.mean(axis=1)[:, None, :], axis=2).max())
+    g = cfg.geometry
+    f = cfg.periodic.angle / 360.0
+    arc = centerline.speed * 2.0 * math.pi * f
+    return ImageContact(base, len(mesh.nodes), f, g.sign, g.pitch,
+                        image_copies(2.0 * extent + base.search, arc))
 
 
 @dataclass

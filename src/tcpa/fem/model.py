@@ -87,13 +87,16 @@ class SolidModel:
 
     @property
     def curve_columns(self) -> tuple[str, ...]:
-        """The names of the columns `measures` gives, in the curve's order."""
-        return ()
+        """The names of the columns `measures` gives, in the curve's order: here the contact
+        columns, N, -, mm: total contact force, points in contact, smallest gap (contact
+        enabled)."""
+        return ("contact_force", "contact_points", "min_gap") if self.structure.contact else ()
 
     @property
     def field_names(self) -> tuple[str, ...]:
-        """The names of the nodal fields `measures` gives."""
-        return ()
+        """The names of the nodal fields `measures` gives: here mm, MPa: the contact gap and
+        pressure at the surface nodes (contact enabled)."""
+        return ("contact_gap", "contact_pressure") if self.structure.contact else ()
 
     @property
     def length(self) -> float:
@@ -102,8 +105,18 @@ class SolidModel:
 
     def measures(self, state: State, evaluation: Assembled) -> tuple[dict[str, float], dict[str, np.ndarray]]:
         """The kind's own curve columns at a converged state (evaluation: its assembly), and its
-        extra nodal fields for the field files."""
-        return {}, {}
+        extra nodal fields for the field files: here the contact columns (total force N, points
+        in contact, smallest gap mm) and the nodal gap and pressure fields, when contact is
+        enabled."""
+        contact = self.structure.contact
+        if contact is None:
+            return {}, {}
+        cs = self.structure.contact_state(state)
+        near = cs.gap[np.isfinite(cs.gap)]
+        columns = dict(contact_force=contact.total_force(cs), contact_points=float((cs.gap < 0).sum()),
+                       min_gap=float(near.min()) if len(near) else math.nan)
+        gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
+        return columns, {"contact_gap": gap_n, "contact_pressure": p_n}
 
     def load_vector(self, P: float) -> np.ndarray:
         """N, the reference point's external force for a load P."""
@@ -214,8 +227,6 @@ class SolidModel:
         return out
 
 
-
-
 @dataclass
 class CoilModel(SolidModel):
     """The TCPA: a helical fiber, top face clamped, bottom face rigid and loaded along -z, with
@@ -254,29 +265,6 @@ class CoilModel(SolidModel):
                               cfg.material.thermal_measure == "gradient", contact)
         return cls(cfg, centerline, mesh, blocks, frames, cores, structure, fiber_material(cfg),
                    core_material(cfg), mesh_seconds, -1.0)
-
-    @property
-    def curve_columns(self) -> tuple[str, ...]:
-        """N, -, mm: total contact force, points in contact, smallest gap (contact enabled)."""
-        return ("contact_force", "contact_points", "min_gap") if self.structure.contact else ()
-
-    @property
-    def field_names(self) -> tuple[str, ...]:
-        """mm, MPa: the contact gap and pressure at the surface nodes (contact enabled)."""
-        return ("contact_gap", "contact_pressure") if self.structure.contact else ()
-
-    def measures(self, state: State, evaluation: Assembled):
-        """Contact columns (total force N, points in contact, smallest gap mm) and the nodal gap
-        and pressure fields, when contact is enabled."""
-        contact = self.structure.contact
-        if contact is None:
-            return {}, {}
-        cs = self.structure.contact_state(state)
-        near = cs.gap[np.isfinite(cs.gap)]
-        columns = dict(contact_force=contact.total_force(cs), contact_points=float((cs.gap < 0).sum()),
-                       min_gap=float(near.min()) if len(near) else math.nan)
-        gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
-        return columns, {"contact_gap": gap_n, "contact_pressure": p_n}
 
 
 @dataclass

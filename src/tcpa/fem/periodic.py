@@ -51,15 +51,18 @@ class PeriodicStructure:
     def __init__(self, nodes: np.ndarray, blocks: list[QuadratureBlock], front: np.ndarray,
                  back: np.ndarray, Q: np.ndarray, fraction: float, rise: float, gauge_node: int,
                  gradient_split: bool = False, hold_pitch: bool = False,
-                 gauge: tuple[tuple[int, int], ...] | None = None):
+                 gauge: tuple[tuple[int, int], ...] | None = None, contact=None):
         """fraction: f = Θ / 2π (1 for a straight segment); rise: the segment's undeformed rise
         (mm); gauge_node: the reference node (the front face's centre); gauge: the (node,
         component) pairs held against the rigid motions the constraint leaves (default u_y, u_z
-        of gauge_node); hold_pitch: δ held (isometric)."""
+        of gauge_node); hold_pitch: δ held (isometric); contact: the cell's contact with its
+        images (tcpa.fem.contact.ImageContact) or None. Its pairs join the sparse pattern as
+        they come near (the pattern only grows)."""
         n = len(nodes)
         self.nodes, self.blocks, self.Q, self.fraction = nodes, blocks, np.asarray(Q, float), fraction
         self.symmetric = not gradient_split
-        self.contact = None
+        self.contact = contact
+        self._extra_keys = np.zeros(0, dtype=np.int64)  # reduced (row · n_dofs + col) from contact
         self.gauge_node = gauge_node
         self.reference_point = nodes[gauge_node].copy()
         #: held 'reference' DOFs, in the rigid end's layout: only index 2 (δ) can be free
@@ -79,15 +82,10 @@ class PeriodicStructure:
         self.full = Structure(nodes, blocks, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
                               np.zeros(3), np.ones(6, dtype=bool), gradient_split)
         self.T = self._transformation(red)
-        self._pattern()
         gauge = gauge if gauge is not None else ((gauge_node, 1), (gauge_node, 2))
         held = [3 * red[node] + k for node, k in gauge] + ([self.rp] if hold_pitch else [])
         self.held = np.array(held, dtype=np.int64)
-        row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
-        is_held = np.zeros(self.n_dofs, dtype=bool)
-        is_held[self.held] = True
-        self._held_pos = np.flatnonzero(is_held[row_of] | is_held[self.indices])
-        self._held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
+        self._pattern()
 
     def _transformation(self, red: np.ndarray) -> sp.csr_matrix:
         """T: full DOFs (3 per node, then the unused reference point's 6) from the reduced (a
@@ -137,7 +135,8 @@ class PeriodicStructure:
                 P.append(p[ok]), Qc.append(q[ok]), S.append(s[ok]), V.append((Tval[ri, a] * Tval[cj, b])[ok])
         P, Qc, S, V = map(np.concatenate, (P, Qc, S, V))
         key = P * self.n_dofs + Qc
-        uniq, inverse = np.unique(key, return_inverse=True)
+        uniq = np.union1d(key, self._extra_keys)
+        inverse = np.searchsorted(uniq, key)
         self.indices = (uniq % self.n_dofs).astype(np.int64)
         rows = uniq // self.n_dofs
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=self.n_dofs))]).astype(np.int64)
@@ -148,6 +147,11 @@ class PeriodicStructure:
         self._upper_indices = self.indices[up]
         self._upper_indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[up], minlength=self.n_dofs))])
         self._Tt = T.T.tocsr()
+        self._keys = uniq
+        is_held = np.zeros(self.n_dofs, dtype=bool)
+        is_held[self.held] = True
+        self._held_pos = np.flatnonzero(is_held[rows] | is_held[self.indices])
+        self._held_diag = np.flatnonzero(is_held[rows] & (rows == self.indices))
 
     # ------------------------------------------------------------------ kinematics
     def apply_reference(self, state: State) -> None:
@@ -162,30 +166,100 @@ class PeriodicStructure:
         self.apply_reference(new)
         return new
 
+    # ------------------------------------------------------------------ contact with the images
+    def globals_of(self, state: State) -> tuple[float, float]:
+        """(δ mm, φ rad per turn) of a state: φ is 0 where the rotation is held."""
+        return float(state.u_ref[2]), 0.0
+
     def contact_state(self, state: State):
-        return None
+        """The image contact's result of a state (gaps, pressures), or None without contact."""
+        return self._contact(state, False)
+
+    def _contact(self, state: State, want_tangent: bool):
+        if self.contact is None:
+            return None
+        delta, phi = self.globals_of(state)
+        return self.contact.evaluate(self.nodes + state.u, delta, phi, want_tangent)
+
+    def _with_contact(self, a: Assembled, cr) -> tuple[np.ndarray, float, float]:
+        """The full residual with the contact's nodal forces added, the energy and the smallest
+        gap."""
+        if cr is None:
+            return a.residual, a.energy, np.inf
+        r_full = a.residual.copy()
+        r_full[: 3 * len(self.nodes)] += cr.force[:-2]
+        finite = cr.gap[np.isfinite(cr.gap)]
+        return r_full, a.energy + cr.energy, float(finite.min()) if len(finite) else np.inf
+
+    def _contact_globals(self, r: np.ndarray, cr) -> None:
+        """Add the contact's forces on δ (and φ) to the reduced residual r."""
+        if cr is not None:
+            r[self.rp] += cr.force[-2]
+            if self.n_globals > 1:
+                r[self.rp + 1] += cr.force[-1]
+
+    def _contact_tangent(self, cr, J: sp.csr_matrix):
+        """The contact's tangent in the reduced unknowns, (rows, cols, vals) = Jaᵀ H Ja with Ja =
+        ∂y/∂q (y = (x, δ, φ)); the pattern first grows to hold the pairs within the search
+        distance."""
+        n3 = 3 * len(self.nodes)
+        ny = n3 + 2
+        g_rows = [self.rp] + ([self.rp + 1] if self.n_globals > 1 else [])
+        G = sp.csr_matrix((np.ones(len(g_rows)), (np.arange(len(g_rows)), g_rows)),
+                          shape=(2, self.n_dofs))
+        Ja = sp.vstack([J[:n3], G]).tocsr()
+        H = sp.csr_matrix((cr.vals, (cr.rows, cr.cols)), shape=(ny, ny))
+        P = (Ja.T @ H @ Ja).tocoo()
+        keys = [P.row.astype(np.int64) * self.n_dofs + P.col]
+        if len(cr.near):
+            k = cr.near.shape[1]
+            S = sp.csr_matrix((np.ones(cr.near.size * k), (np.repeat(cr.near, k, axis=1).ravel(),
+                                                            np.tile(cr.near, (1, k)).ravel())), shape=(ny, ny))
+            Js = Ja.copy()
+            Js.data = np.ones_like(Js.data)
+            Ps = (Js.T @ S @ Js).tocoo()
+            keys.append(Ps.row.astype(np.int64) * self.n_dofs + Ps.col)
+        new = np.setdiff1d(np.concatenate(keys), self._keys)
+        if len(new):
+            self._extra_keys = np.union1d(self._extra_keys, new)
+            self._pattern()
+        return P.row, P.col, P.data
+
+    def _positions(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """The pattern's positions of reduced entries (rows, cols)."""
+        keys = rows.astype(np.int64) * self.n_dofs + cols
+        pos = np.searchsorted(self._keys, keys)
+        if (pos >= len(self._keys)).any() or (self._keys[np.minimum(pos, len(self._keys) - 1)] != keys).any():
+            raise AssertionError("periodic cell: a tangent entry outside the pattern")
+        return pos
 
     # ------------------------------------------------------------------ assembly
     def assemble(self, state: State, C, Eth, ref_force: np.ndarray, want_tangent: bool = True) -> Assembled:
-        """Reduced residual and (if asked) tangent data on the fixed pattern; ref_force[2] is
-        the axial force F (N), whose work is F f δ."""
+        """Reduced residual and (if asked) tangent data on the pattern; ref_force[2] is the axial
+        force F (N), whose work is F f δ."""
         a = self.full.assemble(state, C, Eth, np.zeros(3), want_tangent)
-        r = self._Tt @ a.residual
+        cr = self._contact(state, want_tangent)
+        r_full, energy, gap = self._with_contact(a, cr)
+        r = self._Tt @ r_full
+        self._contact_globals(r, cr)
         F = float(ref_force[2])
         r[self.rp] -= self.fraction * F
-        energy = a.energy - self.fraction * F * float(state.u_ref[2])
+        energy -= self.fraction * F * float(state.u_ref[2])
         reaction = np.zeros(6)
         reaction[2] = r[self.rp] / self.fraction  # N: the axial force's imbalance (held: F_held - F)
-        g = a.residual[: 3 * len(self.nodes)].reshape(-1, 3)[self.back]
+        g = r_full[: 3 * len(self.nodes)].reshape(-1, 3)[self.back]
         y = (self.nodes[self.partner] + state.u[self.partner]) @ self.Q.T
         reaction[5] = float((g[:, 1] * y[:, 0] - g[:, 0] * y[:, 1]).sum())  # N·mm: the held torque
         data = None
         if want_tangent:
+            extra = self._contact_tangent(cr, self.T) if cr is not None else None
             data = self._A @ a.tangent
+            if extra is not None:
+                np.add.at(data, self._positions(extra[0], extra[1]), extra[2])
             data[self._held_pos] = 0.0
             data[self._held_diag] = 1.0
         r[self.held] = 0.0
-        return Assembled(r, data, energy, reaction, np.inf, a.force_scale)
+        return Assembled(r, data, energy, reaction, gap, a.force_scale)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data, self.indices, self.indptr)
@@ -225,7 +299,6 @@ class RotatingPeriodicStructure(PeriodicStructure):
         super().__init__(*args, **kwargs)
         self.fixed_ref = self.fixed_ref.copy()
         self.fixed_ref[5] = False
-        self._keys = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr)) * self.n_dofs + self.indices
         p = self._red[self.partner]
         self._front_dofs = 3 * p[:, None] + np.arange(3)  # (n_back, 3) reduced DOFs of the partners
 
@@ -278,6 +351,9 @@ class RotatingPeriodicStructure(PeriodicStructure):
         x_back = x_front @ (R @ self.Q).T + np.array([0.0, 0.0, self.rise + self.fraction * state.u_ref[2]])
         state.u[self.back] = x_back - self.nodes[self.back]
 
+    def globals_of(self, state: State) -> tuple[float, float]:
+        return float(state.u_ref[2]), float(state.psi[2])
+
     def update(self, state: State, du: np.ndarray, step: float = 1.0) -> State:
         new = state.copy()
         d = step * du
@@ -290,17 +366,20 @@ class RotatingPeriodicStructure(PeriodicStructure):
     def assemble(self, state: State, C, Eth, ref_force: np.ndarray, want_tangent: bool = True) -> Assembled:
         f = self.fraction
         a = self.full.assemble(state, C, Eth, np.zeros(3), want_tangent)
+        cr = self._contact(state, want_tangent)
+        r_full, energy, gap = self._with_contact(a, cr)
         J = self._jacobian(state)
-        r_full = a.residual
         r = J.T @ r_full
+        self._contact_globals(r, cr)
         F = float(ref_force[2])
         r[self.rp] -= f * F
-        energy = a.energy - f * F * float(state.u_ref[2])
+        energy -= f * F * float(state.u_ref[2])
         reaction = np.zeros(6)
         reaction[2] = r[self.rp] / f
         reaction[5] = r[self.rp + 1] / f  # N·mm: the axial torque's imbalance
         data = None
         if want_tangent:
+            extra = self._contact_tangent(cr, J) if cr is not None else None
             K = self.full.matrix(a.tangent)
             P = (J.T @ K @ J).tocoo()
             # the constraint's geometric stiffness
@@ -312,12 +391,11 @@ class RotatingPeriodicStructure(PeriodicStructure):
             rows = np.concatenate([P.row, [self.rp + 1], np.full(G_pf.size, self.rp + 1), self._front_dofs.ravel()])
             cols = np.concatenate([P.col, [self.rp + 1], self._front_dofs.ravel(), np.full(G_pf.size, self.rp + 1)])
             vals = np.concatenate([P.data, [G_pp], G_pf.ravel(), G_pf.ravel()])
-            keys = rows * self.n_dofs + cols
-            pos = np.searchsorted(self._keys, keys)
-            if (pos >= len(self._keys)).any() or (self._keys[np.minimum(pos, len(self._keys) - 1)] != keys).any():
-                raise AssertionError("periodic cell: a tangent entry outside the pattern")
-            data = np.bincount(pos, weights=vals, minlength=len(self._keys))
+            if extra is not None:
+                rows, cols, vals = (np.concatenate([rows, extra[0]]), np.concatenate([cols, extra[1]]),
+                                    np.concatenate([vals, extra[2]]))
+            data = np.bincount(self._positions(rows, cols), weights=vals, minlength=len(self._keys))
             data[self._held_pos] = 0.0
             data[self._held_diag] = 1.0
         r[self.held] = 0.0
-        return Assembled(r, data, energy, reaction, np.inf, a.force_scale)
+        return Assembled(r, data, energy, reaction, gap, a.force_scale)

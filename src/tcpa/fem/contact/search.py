@@ -6,6 +6,8 @@ deformation) gives the face pairs whose bounding spheres come within the search 
 orders (every face is slave and master), less the pairs on one fiber closer than `exclusion` (mm
 of arc length), so that a face does not contact its neighbours. Every slave point of the slave
 face is then a candidate for the master face where it lies within the face's reach.
+`cross_candidates` does the same between a slave surface and a separate set of master faces (the
+periodic cell against its images), with no exclusion.
 """
 
 from __future__ import annotations
@@ -16,7 +18,34 @@ from scipy.spatial import cKDTree
 from ..elements import TRI6
 from .surface import ContactSurface
 
-__all__ = ["candidates"]
+__all__ = ["candidates", "cross_candidates"]
+
+
+def _face_boxes(xf: np.ndarray, kind: int):
+    """Per face (nodal positions xf (nf, nfn, 3) mm): centre, extent (largest node distance from
+    it), unit mean-plane normal and bulge (largest node distance from that plane)."""
+    centre = xf.mean(axis=1)
+    extent = np.linalg.norm(xf - centre[:, None, :], axis=2).max(axis=1)
+    if kind != TRI6:
+        nc = np.cross(xf[:, 2] - xf[:, 0], xf[:, 3] - xf[:, 1])
+    else:
+        nc = np.cross(xf[:, 1] - xf[:, 0], xf[:, 2] - xf[:, 0])
+    nc /= np.linalg.norm(nc, axis=1)[:, None]
+    bulge = np.abs(np.einsum("fak,fk->fa", xf - centre[:, None, :], nc)).max(axis=1)
+    return centre, extent, nc, bulge
+
+
+def _within_reach(pairs: np.ndarray, nq: int, pts: np.ndarray, box, search: float):
+    """The slave points of each (slave face, master face) pair that lie within the master face's
+    reach: inside its bounding sphere, and within `search` of its mean plane (plus the face's own
+    bulge out of that plane)."""
+    centre, extent, nc, bulge = box
+    cand_pt = (pairs[:, 0][:, None] * nq + np.arange(nq)).ravel()
+    cand_face = np.repeat(pairs[:, 1], nq)
+    rel = pts[cand_pt] - centre[cand_face]
+    close = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
+             & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
+    return cand_pt[close], cand_face[close]
 
 
 def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusion: float,
@@ -24,28 +53,26 @@ def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusio
     """(cand_pt, cand_face): slave point (index into pts, (nf·nq, 3) mm) and master face of each
     candidate at nodal positions x (n, 3) mm; exclusion, search: mm (Contact)."""
     s = surface
-    F = s.faces
-    xf = x[F]
-    centre = xf.mean(axis=1)
-    extent = np.linalg.norm(xf - centre[:, None, :], axis=2).max(axis=1)
-    nq = s.weight.shape[1]
+    box = _face_boxes(x[s.faces], s.kind)
+    centre, extent = box[0], box[1]
     pairs = cKDTree(centre).query_pairs(2.0 * extent.max() + search, output_type="ndarray")
     pairs = np.vstack([pairs, pairs[:, ::-1]]) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
     a, b = pairs[:, 0], pairs[:, 1]
     within = np.linalg.norm(centre[a] - centre[b], axis=1) <= extent[a] + extent[b] + search
     keep = within & ((s.body[a] != s.body[b]) | (np.abs(s.arc[a] - s.arc[b]) > exclusion))
-    pairs = pairs[keep]
-    cand_pt = (pairs[:, 0][:, None] * nq + np.arange(nq)).ravel()
-    cand_face = np.repeat(pairs[:, 1], nq)
-    # within reach of the master face: inside its bounding sphere, and within `search` of its
-    # mean plane (plus the face's own bulge out of that plane)
-    if s.kind != TRI6:
-        nc = np.cross(xf[:, 2] - xf[:, 0], xf[:, 3] - xf[:, 1])
-    else:
-        nc = np.cross(xf[:, 1] - xf[:, 0], xf[:, 2] - xf[:, 0])
-    nc /= np.linalg.norm(nc, axis=1)[:, None]
-    bulge = np.abs(np.einsum("fak,fk->fa", xf - centre[:, None, :], nc)).max(axis=1)
-    rel = pts[cand_pt] - centre[cand_face]
-    close = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
-             & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
-    return cand_pt[close], cand_face[close]
+    return _within_reach(pairs[keep], s.weight.shape[1], pts, box, search)
+
+
+def cross_candidates(xs_faces: np.ndarray, xm_faces: np.ndarray, kind: int, nq: int,
+                     pts: np.ndarray, search: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cand_pt, cand_face) between slave faces (nodal positions xs_faces (nfs, nfn, 3) mm, their
+    slave points pts (nfs·nq, 3)) and master faces xm_faces (nfm, nfn, 3) of the same kind;
+    cand_face indexes the master faces."""
+    cs, es = _face_boxes(xs_faces, kind)[:2]
+    box = _face_boxes(xm_faces, kind)
+    cm, em = box[0], box[1]
+    radius = es.max() + em.max() + search
+    pairs = cKDTree(cs).sparse_distance_matrix(cKDTree(cm), radius, output_type="ndarray")
+    a, b = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    within = np.linalg.norm(cs[a] - cm[b], axis=1) <= es[a] + em[b] + search
+    return _within_reach(np.stack([a[within], b[within]], axis=1), nq, pts, box, search)

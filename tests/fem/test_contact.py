@@ -39,6 +39,28 @@ def test_outer_surface_area_and_outward_normals(element, face_nodes):
     assert g.min() == pytest.approx(2.0, abs=2e-3)
 
 
+@pytest.mark.parametrize("changes", [{}, {"geometry.coil_diameter": 8.0},
+                                     {"model.kind": "periodic", "geometry.coil_diameter": 8.0},
+                                     {"mesh.element": "hex27", "mesh.integration": "full"}],
+                         ids=["validation coil", "D = 8 mm", "D = 8 mm cell", "hex27"])
+def test_every_face_of_a_coarse_curved_coil_points_away_from_its_fiber(changes):
+    # one element per 45° of a coil: long, curved elements whose nodes' mean lies outside the
+    # thin outer annulus (it turned a quarter of the validation coil's faces inward)
+    import tcpa
+    from tcpa.fem.model import build_model
+
+    m = build_model(tcpa.Config.default().replace(**changes))
+    s = m.structure.contact.surface
+    X = m.mesh.nodes[s.faces]
+    c0 = 0.0
+    N, dN, _ = face_shape(s.kind, c0, c0, 0.0)
+    centre = np.einsum("a,fak->fk", N, X)
+    normal = np.cross(np.einsum("a,fak->fk", dN[:, 0], X), np.einsum("a,fak->fk", dN[:, 1], X))
+    t = m.mesh.node_param[s.faces].mean(axis=1)
+    axis = m.centerline.point(t)
+    assert (np.einsum("fk,fk->f", normal, centre - axis) > 0).all()
+
+
 @pytest.mark.parametrize("element", ["hex20", "hex27"])
 def test_only_the_faces_at_the_end_caps_have_open_sides(element):
     nodes, surf = two_fibers(3.0, layers=3, element=element)

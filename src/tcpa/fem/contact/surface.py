@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..elements import QUAD8, QUAD9, TRI6, face_quadrature, face_shape
+from ..elements import QUAD8, QUAD9, TRI6, element_type, face_quadrature, face_shape, reference_nodes
 
 __all__ = ["ContactSurface", "outer_surface"]
 
@@ -60,7 +60,10 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
     body_of = np.zeros(len(nodes), dtype=np.int64) if node_body is None else np.asarray(node_body)
     faces, owners = [], []
     for b in blocks:
-        centroid = nodes[b.connectivity].mean(axis=1)
+        # the element's centre: its map at the reference element's centre (the mean of its
+        # nodes lies off a long, curved element, outside thin ones, and turned faces inward)
+        N, _ = element_type(b.kind).shape(reference_nodes(b.kind).mean(axis=0)[None])
+        centroid = np.einsum("a,eak->ek", N[0], nodes[b.connectivity])
         for local in _FACES[b.kind]:
             faces.append(b.connectivity[:, list(local)])
             owners.append(centroid)

@@ -1,4 +1,5 @@
-"""Command line: `tcpa run [CONFIG] [-o DIR]`, `tcpa view DIR`, `tcpa config --default`."""
+"""Command line: `tcpa run [CONFIG] [-o DIR]`, `tcpa study`, `tcpa map`, `tcpa optimize`,
+`tcpa view DIR`, `tcpa config --default`."""
 
 from __future__ import annotations
 
@@ -43,6 +44,18 @@ def _parser() -> argparse.ArgumentParser:
                     "increments are kept and it resumes when the study is run again)")
     st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a config value in every variant (TOML value), e.g. mesh.per_turn=8")
+    for name, what in (("map", "run a design map: every design of a grid on the periodic cell, in parallel"),
+                       ("optimize", "search a map file's [optimize] table for the best design, then "
+                        "check it as a full coil")):
+        m = sub.add_parser(name, help=what)
+        m.add_argument("map", help="twist-index, pitch, or a map .toml file")
+        m.add_argument("-o", "--output", default="maps", help="output folder (default: ./maps)")
+        m.add_argument("--show", action="store_true", help="print the map file and stop")
+        m.add_argument("--workers", type=int, default=None, help="local Dask workers (default: one per core)")
+        m.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (its "
+                       "workers need not share this disk)")
+        m.add_argument("--connect-timeout", type=float, default=30.0, metavar="SECONDS",
+                       help="how long to wait for --scheduler and its first worker (default 30)")
     v = sub.add_parser("view", help="render a result folder's coil, undeformed and heated (PNG)")
     v.add_argument("folder", metavar="DIR", help="a result folder (tcpa run's)")
     v.add_argument("--at", type=float, default=None, metavar="T",
@@ -72,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "study":
             return _study(args)
+        if args.command in ("map", "optimize"):
+            return _map(args)
         if args.command == "view":
             return _view(args)
         cfg = load_config(args.config) if args.config else default_config()
@@ -196,6 +211,44 @@ def _study(args) -> int:
               "where it stopped when run again", file=sys.stderr)
         return 130
     return 3 if failed else 0
+
+
+def _map(args) -> int:
+    """`tcpa map` and `tcpa optimize`: the map file checked (its [optimize] table too) before
+    anything runs or is written."""
+    from .maps import load_map, map_text, run_map
+    from .maps.search import OptimizeSpec, run_optimize
+    from .results.progress import StudyProgress
+
+    if args.show:
+        sys.stdout.write(map_text(args.map))
+        return 0
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    spec = load_map(args.map)
+    if args.command == "optimize":
+        OptimizeSpec(spec)
+    _sigterm_as_interrupt()
+    try:
+        if args.command == "map":
+            res = run_map(spec, Path(args.output), args.workers, args.scheduler,
+                          log=StudyProgress(label="tcpa map"), connect_timeout=args.connect_timeout)
+            failed = int((res.table["status"] == "failed").sum())
+            return 3 if failed else 0
+        out = run_optimize(spec, Path(args.output), args.workers, args.scheduler,
+                           log=lambda m: print(m, file=sys.stderr, flush=True),
+                           connect_timeout=args.connect_timeout)
+        full = out["full_coil"]
+        check = (f"{full.get(out['objective'], float('nan')):.5g}" if full["status"] == "done"
+                 else f"{full['status']} ({full['error']})")
+        print(f"tcpa optimize: {out['objective']} = {out['cell'].get(out['objective']):.5g} at "
+              + ", ".join(f"{k} = {v:.5g}" for k, v in out["variables"].items())
+              + f"; as a {full['turns']:g}-turn coil: {check}; {Path(args.output) / spec.name}/optimize.md")
+        return 0 if out["full_coil"]["status"] == "done" else 3
+    except KeyboardInterrupt:
+        print(f"tcpa: interrupted; finished designs are kept in {args.output}/ (designs.jsonl) and the "
+              "map resumes where it stopped when run again", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -170,3 +170,49 @@ def test_a_scheduler_without_workers_is_one_line_and_writes_nothing(tmp_path):
     finally:
         sched.kill()
         sched.wait()
+
+
+MAP = """
+[map]
+name = "mini-map"
+measures = ["stroke_percent", "stiffness", "blocked_force"]
+[base]
+loading = { load = 0.1, T_end = 83.0, temperature_step = 5.0 }
+[axes]
+"twist.surface_angle" = [20.0, 30.0, 40.0]
+spring_index = [3.5, 4.0, 4.5]
+"""
+
+
+@needs_ns
+def test_a_map_on_workers_without_the_clients_disk_survives_a_killed_worker(tmp_path):
+    out = tmp_path / "out"
+    path = tmp_path / "map.toml"
+    path.write_text(MAP)
+    cluster = Cluster(tmp_path, out)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "tcpa.cli", "map", str(path), "-o", str(out),
+                                 "--scheduler", cluster.address], stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        cache = out / "mini-map" / "designs.jsonl"
+        deadline = time.time() + 300
+        while time.time() < deadline and not (cache.exists() and cache.read_text().count("\n") >= 1):
+            time.sleep(0.1)
+        assert cache.exists(), "no design finished"
+        cluster.workers[0].send_signal(signal.SIGKILL)  # its running design is lost and run again
+        log, _ = proc.communicate(timeout=600)
+        assert proc.returncode == 0, log[-3000:]
+    finally:
+        cluster.close()
+    lines = [json.loads(x) for x in cache.read_text().splitlines()]
+    assert len(lines) == 9 and all(e["status"] == "done" for e in lines)  # each design once
+    local = tmp_path / "local"
+    r = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(path), "-o", str(local), "--workers", "1"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    for name in ("map.csv",):
+        a = (out / "mini-map" / name).read_text().splitlines()
+        b = (local / "mini-map" / name).read_text().splitlines()
+        drop = a[0].split(",").index("wall_s")
+        assert [x.split(",")[:drop] for x in a] == [x.split(",")[:drop] for x in b], name
+    assert (out / "mini-map" / "report.md").exists()

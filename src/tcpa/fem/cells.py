@@ -44,6 +44,11 @@ class PeriodicModel(SolidModel):
         """mm, one turn's fiber (the helix's arc length per turn)."""
         return float(self.centerline.speed * 2.0 * math.pi)
 
+    @property
+    def axial_dof(self) -> tuple[int, float]:
+        """δ, the change of the pitch; the load's work per segment is f P δ."""
+        return self.structure.rp, self.structure.fraction
+
     @classmethod
     def build(cls, cfg: Config) -> "PeriodicModel":
         from .periodic import PeriodicStructure, RotatingPeriodicStructure, rotation_z

@@ -118,6 +118,13 @@ class SolidModel:
         gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
         return columns, {"contact_gap": gap_n, "contact_pressure": p_n}
 
+    @property
+    def axial_dof(self) -> tuple[int, float]:
+        """(i, f): the reduced unknown that carries the length, and the share f of the load's
+        work per unit of it: a load P does work f P q_i, so that the passive axial stiffness is
+        1 / (f (K⁻¹)_ii) (N/mm of `length`). Here the reference point's u_z (f = 1)."""
+        return self.structure.rp + 2, 1.0
+
     def load_vector(self, P: float) -> np.ndarray:
         """N, the reference point's external force for a load P."""
         return np.array([0.0, 0.0, self.load_direction * P])

@@ -207,8 +207,10 @@ class StudyProgress:
 
     def __init__(self, stream: TextIO | None = None, live: bool | None = None,
                  clock: Callable[[], float] = time.perf_counter, width: int | None = None,
-                 tick: float | None = 1.0, write: Callable[[str], None] | None = None):
+                 tick: float | None = 1.0, write: Callable[[str], None] | None = None,
+                 label: str = "tcpa study"):
         self.out = _Line(stream, live, width)
+        self.label = label  #: the bar's first words
         self.write = write  #: plain lines go here instead of the stream (not live)
         self.clock, self.tick = clock, tick
         self.total = 0
@@ -258,7 +260,7 @@ class StudyProgress:
         c = self.counts
         n = c["done"] + c["reused"] + c["failed"]
         fill = round(width * n / self.total) if self.total else width
-        return (f"tcpa study [{'#' * fill}{'-' * (width - fill)}] {n:2d}/{self.total}  "
+        return (f"{self.label} [{'#' * fill}{'-' * (width - fill)}] {n:2d}/{self.total}  "
                 f"done {c['done']}  running {c['running']}  reused {c['reused']}  "
                 f"failed {c['failed']}  {duration(self.clock() - self.t0)}")
 

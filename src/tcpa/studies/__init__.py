@@ -160,7 +160,7 @@ def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
 
 
 # ----------------------------------------------------------------------------- the study
-def _cluster(n_tasks: int, workers: int | None, scheduler: str | None, wait_s: float = 60.0):
+def connect_cluster(n_tasks: int, workers: int | None, scheduler: str | None, wait_s: float = 60.0):
     """A Dask client: the given scheduler's (reachable, with workers that run this tcpa version,
     else ConfigError naming --scheduler), or a local cluster with workers × threads = cores."""
     from distributed import Client, LocalCluster
@@ -234,7 +234,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     t0 = time.perf_counter()
     tasks = [(study, v.name, study.config_doc(v, extra), Path(out_dir) / study.name / v.name)
              for study in studies for v in study.variants]
-    client, cluster, threads = _cluster(len(tasks), workers, scheduler, connect_timeout)  # before anything is written
+    client, cluster, threads = connect_cluster(len(tasks), workers, scheduler, connect_timeout)  # before anything is written
     results: dict[str, dict[str, dict]] = {s.name: {} for s in studies}
     claims: dict[str, list] = {}
     started = {s.name: time.perf_counter() for s in studies}

@@ -91,8 +91,10 @@ nav:
       - tcpa.results: api/results.md
       - tcpa.fem.model: api/fem-model.md
       - tcpa.studies: api/studies.md
+      - tcpa.maps: api/maps.md
       - tcpa.render: api/render.md
   - Studies: studies.md
+  - Design maps and search: maps.md
   - Verification: verification.md
   - Status: status.md
   - Results in ParaView: paraview.md

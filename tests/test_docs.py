@@ -94,10 +94,10 @@ def test_api_and_included_pages(site):
     api = _ids(_page(site, "api/tcpa"))
     for name in ("tcpa.Config", "tcpa.simulation.simulate", "tcpa.results.Result",
                  "tcpa.results.load", "tcpa.studies.study", "tcpa.studies.StudyResult",
-                 "tcpa.solve.stepping.StepFailure"):
+                 "tcpa.solve.stepping.StepFailure", "tcpa.maps.design_map", "tcpa.maps.MapResult"):
         assert name in api, name
     for page, module in (("api/results", "tcpa.results"), ("api/fem-model", "tcpa.fem.model"),
-                         ("api/studies", "tcpa.studies")):
+                         ("api/studies", "tcpa.studies"), ("api/maps", "tcpa.maps")):
         assert module in _ids(_page(site, page)), module
     assert "isometric" in _page(site, "load-modes")
     assert "screw" in _page(site, "periodic-cell")

@@ -11,19 +11,22 @@ The library in five names (units everywhere: mm, N, MPa, °C, degrees):
 
 `Config` is the validated, frozen configuration; `simulate` runs one case in memory and
 returns a `Result`; `load` reads a result folder back; `study` runs one of the paper's studies
-(or a study file) in parallel. The command line (`tcpa run`, `tcpa study`) sits on top of these.
+(or a study file) in parallel; `design_map` runs a design map (thousands of periodic-cell
+designs) in parallel. The command line (`tcpa run`, `tcpa study`, `tcpa map`, `tcpa optimize`)
+sits on top of these.
 """
 
 __version__ = "0.1.0"
 
 from .config import Config, ConfigError  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "Result", "StepFailure", "StudyResult", "load", "simulate", "study",
-           "__version__"]
+__all__ = ["Config", "ConfigError", "MapResult", "Result", "StepFailure", "StudyResult", "design_map", "load",
+           "simulate", "study", "__version__"]
 
 _LAZY = {"simulate": ("simulation", "simulate"), "Result": ("results", "Result"),
          "load": ("results", "load"), "study": ("studies", "study"),
-         "StudyResult": ("studies", "StudyResult"), "StepFailure": ("solve.stepping", "StepFailure")}
+         "StudyResult": ("studies", "StudyResult"), "StepFailure": ("solve.stepping", "StepFailure"),
+         "design_map": ("maps", "design_map"), "MapResult": ("maps", "MapResult")}
 
 
 def __getattr__(name: str):

@@ -36,7 +36,9 @@ def _parser() -> argparse.ArgumentParser:
                     "instead of a local cluster (its workers need not share this disk: results come "
                     "back through Dask)")
     st.add_argument("--connect-timeout", type=float, default=30.0, metavar="SECONDS",
-                    help="how long to wait for --scheduler and its first worker (default 30)")
+                    help="how long to wait for --scheduler (or --cluster's first job) and its first worker "
+                    "(default 30)")
+    _queue_options(st)
     st.add_argument("--no-fields", action="store_true", help="do not bring the variants' field files "
                     "(fields.xdmf/.h5) back: smaller transfers")
     st.add_argument("--variant-timeout", type=float, default=None, metavar="SECONDS",
@@ -55,7 +57,9 @@ def _parser() -> argparse.ArgumentParser:
         m.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (its "
                        "workers need not share this disk)")
         m.add_argument("--connect-timeout", type=float, default=30.0, metavar="SECONDS",
-                       help="how long to wait for --scheduler and its first worker (default 30)")
+                       help="how long to wait for --scheduler (or --cluster's first job) and its first "
+                       "worker (default 30)")
+        _queue_options(m)
     v = sub.add_parser("view", help="render a result folder's coil, undeformed and heated (PNG)")
     v.add_argument("folder", metavar="DIR", help="a result folder (tcpa run's)")
     v.add_argument("--at", type=float, default=None, metavar="T",
@@ -70,6 +74,35 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--default", action="store_true", help="the default config, with comments")
     g.add_argument("--check", metavar="CONFIG", help="validate a config file and print it resolved")
     return p
+
+
+def _queue_options(p: argparse.ArgumentParser) -> None:
+    q = p.add_argument_group("batch queue (dask-jobqueue; what is not given comes from its "
+                             "configuration, ~/.config/dask/jobqueue.yaml)")
+    q.add_argument("--cluster", choices=["slurm", "pbs"], default=None,
+                   help="run the workers as SLURM or PBS jobs (pip install 'tcpa[cluster]')")
+    q.add_argument("--cores", type=int, default=None, help="cores per job (one worker per core)")
+    q.add_argument("--memory", default=None, help="memory per job, e.g. 8GB")
+    q.add_argument("--walltime", default=None, help="walltime per job, e.g. 01:00:00")
+    q.add_argument("--jobs", type=int, default=4, help="at most this many jobs at once (default 4; "
+                   "the cluster adapts from one job to this as work waits)")
+    q.add_argument("--queue", default=None, help="partition (SLURM) or queue (PBS)")
+    q.add_argument("--account", default=None, help="account to charge")
+    q.add_argument("--interface", default=None, help="network interface of the jobs, e.g. ib0")
+
+
+def _jobqueue(args):
+    """The --cluster options as a tcpa.studies.JobQueue, or None."""
+    if args.cluster is None:
+        given = [o for o in ("cores", "memory", "walltime", "queue", "account", "interface")
+                 if getattr(args, o) is not None]
+        if given:
+            raise ConfigError(f"--{given[0]}", getattr(args, given[0]), "only with --cluster slurm|pbs")
+        return None
+    from .studies.clusters import JobQueue
+
+    return JobQueue(args.cluster, args.cores, args.memory, args.walltime, args.jobs, args.queue,
+                    args.account, args.interface)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -197,6 +230,7 @@ def _study(args) -> int:
         return 2
     extra = _overrides(args.set)
     studies = [load_study(n, extra) for n in names]  # every variant validated before anything runs
+    jobqueue = _jobqueue(args)
 
     _sigterm_as_interrupt()
     failed = 0
@@ -204,7 +238,7 @@ def _study(args) -> int:
         res = run_studies(studies, Path(args.output), extra, args.workers, args.scheduler,
                           log=StudyProgress(),  # a live bar on a terminal, else plain lines
                           variant_timeout=args.variant_timeout, fields=not args.no_fields,
-                          connect_timeout=args.connect_timeout)
+                          connect_timeout=args.connect_timeout, jobqueue=jobqueue)
         failed = sum(r["status"] == "failed" for by_variant in res.values() for r in by_variant.values())
     except KeyboardInterrupt:
         print(f"tcpa: interrupted; finished variants are kept in {args.output}/ and the study resumes "
@@ -228,16 +262,18 @@ def _map(args) -> int:
     spec = load_map(args.map)
     if args.command == "optimize":
         OptimizeSpec(spec)
+    jobqueue = _jobqueue(args)
     _sigterm_as_interrupt()
     try:
         if args.command == "map":
             res = run_map(spec, Path(args.output), args.workers, args.scheduler,
-                          log=StudyProgress(label="tcpa map"), connect_timeout=args.connect_timeout)
+                          log=StudyProgress(label="tcpa map"), connect_timeout=args.connect_timeout,
+                          jobqueue=jobqueue)
             failed = int((res.table["status"] == "failed").sum())
             return 3 if failed else 0
         out = run_optimize(spec, Path(args.output), args.workers, args.scheduler,
                            log=lambda m: print(m, file=sys.stderr, flush=True),
-                           connect_timeout=args.connect_timeout)
+                           connect_timeout=args.connect_timeout, jobqueue=jobqueue)
         full = out["full_coil"]
         check = (f"{full.get(out['objective'], float('nan')):.5g}" if full["status"] == "done"
                  else f"{full['status']} ({full['error']})")

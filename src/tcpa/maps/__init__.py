@@ -40,9 +40,11 @@ class MapResult:
 
 
 def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, scheduler: str | None = None,
-            log: Callable[[str], None] = print, connect_timeout: float = 30.0, retries: int = 1) -> MapResult:
+            log: Callable[[str], None] = print, connect_timeout: float = 30.0, retries: int = 1,
+            jobqueue=None) -> MapResult:
     """Run every design of spec (in parallel; cached ones reused), then write map.csv, the heat
-    maps, the Pareto fronts and report.md into out_dir/<map name>/."""
+    maps, the Pareto fronts and report.md into out_dir/<map name>/. The cluster: local workers,
+    an existing scheduler, or a batch queue (jobqueue: tcpa.studies.JobQueue)."""
     from ..results import write_atomic
     from ..results.progress import StudyProgress
     from ..studies import connect_cluster
@@ -52,7 +54,8 @@ def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, sche
     t0 = time.perf_counter()
     designs = spec.designs()
     possible = [d for d in designs if d.doc is not None]
-    client, cluster, threads = connect_cluster(max(1, len(possible)), workers, scheduler, connect_timeout)
+    client, cluster, threads = connect_cluster(max(1, len(possible)), workers, scheduler, connect_timeout,
+                                               jobqueue)
     root = Path(out_dir) / spec.name
     bar = log if isinstance(log, StudyProgress) else StudyProgress(live=False, write=log, label="tcpa map")
     try:

@@ -165,7 +165,7 @@ def optimize_spec(spec: MapSpec) -> OptimizeSpec:
 
 
 def run_optimize(spec: MapSpec, out_dir: str | Path, workers: int | None = None, scheduler: str | None = None,
-                 log: Callable[[str], None] = print, connect_timeout: float = 30.0) -> dict:
+                 log: Callable[[str], None] = print, connect_timeout: float = 30.0, jobqueue=None) -> dict:
     """The design search of spec's [optimize] table on the cluster, then its optimum as a full
     coil; writes optimize.csv (every evaluation), optimum.json and optimize.md into
     out_dir/<map name>/ and returns optimum.json's content."""
@@ -178,7 +178,7 @@ def run_optimize(spec: MapSpec, out_dir: str | Path, workers: int | None = None,
     t0 = time.perf_counter()
     root = Path(out_dir) / spec.name
     client, cluster, threads = connect_cluster(max(2, opt.popsize * len(opt.variables)), workers, scheduler,
-                                               connect_timeout)
+                                               connect_timeout, jobqueue)
     rows: list[dict] = []
     try:
         root.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,8 @@ runs the same way.
 
 Variants run in parallel through Dask (`dask.distributed`): a local cluster sized to the machine
 (workers × threads per worker = cores, BLAS / numba threads pinned per worker) or an existing
-cluster given by its scheduler address. Each variant writes a complete `tcpa run` folder; a
+cluster given by its scheduler address, or a SLURM / PBS queue through dask-jobqueue
+(tcpa.studies.clusters). Each variant writes a complete `tcpa run` folder; a
 variant whose summary.json is complete for the same resolved config and code version is reused,
 one with a checkpoint of the same config resumes, and a failed variant is reported while the
 others finish.
@@ -30,13 +31,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 from ..config import ConfigError, config_from_dict, resolve
+from .clusters import JobQueue, connect_cluster
 from .execute import execute_variant, finished, pack, unpack
 
 if TYPE_CHECKING:
     import pandas
 
-__all__ = ["STUDIES", "Study", "StudyResult", "Variant", "load_study", "run_studies", "run_study",
-           "run_variant", "study", "study_text"]
+__all__ = ["STUDIES", "JobQueue", "Study", "StudyResult", "Variant", "connect_cluster", "load_study",
+           "run_studies", "run_study", "run_variant", "study", "study_text"]
 
 STUDIES = ["validation", "chirality", "partitions", "twist", "anisotropy", "cte", "core-shell",
            "load_stroke", "isometric"]
@@ -160,46 +162,6 @@ def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
 
 
 # ----------------------------------------------------------------------------- the study
-def connect_cluster(n_tasks: int, workers: int | None, scheduler: str | None, wait_s: float = 60.0):
-    """A Dask client: the given scheduler's (reachable, with workers that run this tcpa version,
-    else ConfigError naming --scheduler), or a local cluster with workers × threads = cores."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=f"{wait_s:g}s")
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError("--scheduler", scheduler, f"cannot be reached ({type(exc).__name__}: {exc})") from None
-        try:
-            client.wait_for_workers(1, timeout=wait_s)
-        except (TimeoutError, OSError):
-            client.close()
-            raise ConfigError("--scheduler", scheduler, f"has no workers after {wait_s:g} s") from None
-        versions = client.run(_tcpa_version)
-        mine = _tcpa_version()
-        other = {w: v for w, v in versions.items() if v != mine}
-        if other:
-            client.close()
-            raise ConfigError("--scheduler", scheduler, "its workers run another tcpa ("
-                              + ", ".join(f"{w}: {v}" for w, v in sorted(other.items()))
-                              + f"; this is {mine})")
-        return client, None, 0
-    cores = os.cpu_count() or 1
-    w = max(1, min(workers or cores, n_tasks, cores))
-    t = max(1, cores // w)
-    env = {k: str(t) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                               "NUMBA_NUM_THREADS")}
-    cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None,
-                           env=env)
-    return Client(cluster), cluster, t
-
-
-def _tcpa_version() -> str:
-    from .. import __version__
-
-    return __version__
-
-
 def run_study(study: Study, out_dir: str | Path, extra: dict | None = None, workers: int | None = None,
               scheduler: str | None = None, log: Callable[[str], None] = print,
               variant_timeout: float | None = None) -> dict:
@@ -212,7 +174,8 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
                 workers: int | None = None, scheduler: str | None = None,
                 log: Callable[[str], None] = print,
                 variant_timeout: float | None = None, claims_out: dict | None = None,
-                fields: bool = True, retries: int = 2, connect_timeout: float = 30.0) -> dict[str, dict]:
+                fields: bool = True, retries: int = 2, connect_timeout: float = 30.0,
+                jobqueue: JobQueue | None = None) -> dict[str, dict]:
     """Run the variants of several studies on one cluster (all submitted at once, so no worker
     idles while another study's slow variant finishes); each study's study.csv, study.png and
     report.md are written as soon as its last variant is in. variant_timeout: seconds of wall time
@@ -221,7 +184,8 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     checked} (see tcpa.studies.report.write_outputs). fields: bring the field files back too.
     retries: how often a variant that raised is sent again before it is reported failed (a
     variant whose worker dies is rescheduled by Dask up to its allowed-failures).
-    connect_timeout: seconds to wait for the scheduler and its first worker.
+    connect_timeout: seconds to wait for the scheduler and its first worker. jobqueue: run on a
+    SLURM / PBS queue through dask-jobqueue instead (tcpa.studies.clusters.JobQueue).
     The workers need not share the client's disk: results travel through Dask
     (tcpa.studies.execute). Returns {study: {variant: result}}."""
     from distributed import as_completed
@@ -234,7 +198,8 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
     t0 = time.perf_counter()
     tasks = [(study, v.name, study.config_doc(v, extra), Path(out_dir) / study.name / v.name)
              for study in studies for v in study.variants]
-    client, cluster, threads = connect_cluster(len(tasks), workers, scheduler, connect_timeout)  # before anything is written
+    client, cluster, threads = connect_cluster(len(tasks), workers, scheduler, connect_timeout,
+                                               jobqueue)  # before anything is written
     results: dict[str, dict[str, dict]] = {s.name: {} for s in studies}
     claims: dict[str, list] = {}
     started = {s.name: time.perf_counter() for s in studies}

@@ -46,6 +46,14 @@ def _parser() -> argparse.ArgumentParser:
                     "increments are kept and it resumes when the study is run again)")
     st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a config value in every variant (TOML value), e.g. mesh.per_turn=8")
+    dr = sub.add_parser("drive", help="drive the muscle electrically in time ([drive]): temperature, "
+                        "stroke or force, power, efficiency")
+    dr.add_argument("config", nargs="?", help="TOML config file with a [drive] section (default: the "
+                    "built-in case and drive)")
+    dr.add_argument("-o", "--output", default="drive", help="output folder (default: ./drive)")
+    dr.add_argument("--sweep", action="store_true", help="also sweep the square wave's frequency "
+                    "(drive.sweep_range, sweep_points): sweep.csv and the -3 dB frequency")
+    dr.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     for name, what in (("map", "run a design map: every design of a grid on the periodic cell, in parallel"),
                        ("optimize", "search a map file's [optimize] table for the best design, then "
                         "check it as a full coil")):
@@ -126,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"tcpa: error: {exc}", file=sys.stderr)
         return 2
+    if args.command == "drive":
+        return _drive(args, cfg)
     if args.command == "export-inp":
         from .export import check_exportable, write_inp
         from .fem.model import build_model
@@ -245,6 +255,38 @@ def _study(args) -> int:
               "where it stopped when run again", file=sys.stderr)
         return 130
     return 3 if failed else 0
+
+
+def _drive(args, cfg) -> int:
+    """`tcpa drive`: the model's curve once (heating and cooling), then the heat balance in time."""
+    from .drive import run_drive
+    from .solve.stepping import StepFailure
+
+    if cfg.model.kind == "fiber":
+        print("tcpa: error: model.kind = 'fiber': tcpa drive drives a coil ('coil' or 'periodic')",
+              file=sys.stderr)
+        return 2
+    for line in config_warnings(cfg):
+        print(f"tcpa: warning: {line}", file=sys.stderr)
+    _sigterm_as_interrupt()
+    try:
+        res = run_drive(cfg, Path(args.output), with_sweep=args.sweep, progress=not args.quiet,
+                        warn=lambda m: print(f"tcpa: warning: {m}", file=sys.stderr))
+    except StepFailure as exc:
+        print(f"tcpa: error: the model's curve did not converge ({exc})", file=sys.stderr)
+        return 3
+    except ConfigError as exc:
+        print(f"tcpa: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tcpa: interrupted", file=sys.stderr)
+        return 130
+    s = res.summary
+    amp = s.get("stroke_amplitude_percent")
+    print(f"tcpa drive: τ = {s['time_constant_s']:.3g} s, T up to {s['T_max_C']:.4g} °C"
+          + (f", stroke amplitude {amp:.3g} %" if amp is not None else "")
+          + f", efficiency {s['efficiency']:.3g}; {args.output}/drive.csv, drive.png, drive.json")
+    return 0
 
 
 def _map(args) -> int:

@@ -38,8 +38,9 @@ def versions() -> dict[str, str]:
 
 
 def config_hash(resolved: Config) -> str:
-    """Identity of a run: the resolved config and the code version."""
-    return hashlib.sha256((to_toml(resolved, comments=False) + __version__).encode()).hexdigest()[:16]
+    """Identity of a run: the resolved config and the code version ([drive] left out: a run does
+    not use it)."""
+    return hashlib.sha256((to_toml(resolved, comments=False, exclude=("drive",)) + __version__).encode()).hexdigest()[:16]
 
 
 def _peak_rss_mb() -> float:

@@ -39,7 +39,7 @@ def test_axes_design_variables_and_impossible_designs(tmp_path):
     assert d.doc["geometry"]["pitch"] == pytest.approx(math.pi * 3.0 * math.tan(math.radians(20.0)))
     impossible = [d for d in designs if d.doc is None]
     assert len(impossible) == 3 and all("coil_diameter" in d.error for d in impossible)
-    assert spec.fixed == {"twist.surface_angle": 0.0, "spring_index": 3.0, "pitch_angle": 20.0}
+    assert spec.fixed == {"twist.surface_angle": 20.0, "spring_index": 0.5, "pitch_angle": 20.0}  # the middle
     assert spec.heatmaps == (("twist.surface_angle", "spring_index"),)
 
 

@@ -16,8 +16,8 @@ Example:
 
 from .presets import resolve
 from .root import Config, config_from_dict, default_config, default_toml, load_config
-from .schema import (MATERIAL_VARIANTS, SECTIONS, Contact, Core, Fiber, Geometry, Loading, Material,
-                     Mesh, Model, Output, Solver, Twist)
+from .schema import (MATERIAL_VARIANTS, SECTIONS, Contact, Core, Drive, Fiber, Geometry, Loading,
+                     Material, Mesh, Model, Output, Solver, Twist)
 from .tomlio import to_dict, to_toml
 from .validation import ConfigError, config_warnings
 
@@ -35,6 +35,7 @@ __all__ = [
     "Contact",
     "Solver",
     "Output",
+    "Drive",
     "SECTIONS",
     "MATERIAL_VARIANTS",
     "load_config",

@@ -10,9 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from . import tomlio
-from .schema import (SECTIONS, Contact, Core, Fiber, Geometry, Loading, Material, Mesh, Model, Output,
-                     Periodic,
-                     Solver, Twist)
+from .schema import (SECTIONS, Contact, Core, Drive, Fiber, Geometry, Loading, Material, Mesh, Model,
+                     Output, Periodic, Solver, Twist)
 from .validation import ConfigError, check_config
 
 __all__ = ["Config", "config_from_dict", "load_config", "default_config", "default_toml"]
@@ -46,6 +45,7 @@ class Config:
     contact: Contact = field(default_factory=Contact)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
+    drive: Drive = field(default_factory=Drive)
 
     def __post_init__(self) -> None:
         for name, cls in SECTIONS.items():

@@ -11,7 +11,7 @@ from typing import Any
 from .validation import check_fields, real
 
 __all__ = ["Model", "Fiber", "Geometry", "Twist", "Material", "Core", "Loading", "Mesh", "Contact",
-           "Solver", "Output", "Periodic", "SECTIONS", "MATERIAL_VARIANTS"]
+           "Solver", "Output", "Periodic", "Drive", "SECTIONS", "MATERIAL_VARIANTS"]
 
 
 def _f(default: Any, doc: str, rule: tuple) -> Any:
@@ -286,5 +286,45 @@ class Output(_Section):
                       "render only warns; tcpa.render)", ("bool",))
 
 
+@dataclass(frozen=True)
+class Drive(_Section):
+    """[drive]: electrical heating in time (`tcpa drive`; docs/drive.md). SI units: A, V, W, Ω,
+    s, Hz, W/m²K; temperatures °C. Not part of a run's identity (tcpa run ignores it)."""
+
+    section_name = "drive"
+    source: str = _f("power", "what drives the heater: 'current' (A), 'voltage' (V) or 'power' (W)",
+                     ("choice", ["current", "voltage", "power"]))
+    waveform: str = _f("square", "'constant', 'step' (on until t_off, then off), 'square' (amplitude, "
+                       "frequency, duty) or 'table' (time, value pairs, held between them)",
+                       ("choice", ["constant", "step", "square", "table"]))
+    amplitude: float = _f(0.2, "A, V or W (the source's unit): the drive's on value", real(0))
+    frequency: float = _f(0.02, "Hz, the square wave's frequency", _POSITIVE)
+    duty: float = _f(0.5, "the square wave's on fraction of each period, in (0, 1)", real(0, 1, True, True))
+    duration: float = _f(150.0, "s, how long the drive is simulated", _POSITIVE)
+    t_off: float | None = _f(None, "s, when a 'step' drive switches off (default: half the duration)", _POSITIVE)
+    table: list | None = _f(None, "[[time s, value], ...] for waveform = 'table' (times increasing; the "
+                            "value held from each time to the next)", ("table",))
+    R0: float = _f(10.0, "Ω, the heater's resistance at loading.T0", _POSITIVE)
+    beta: float = _f(0.0, "1/K, its temperature coefficient: R(T) = R0 (1 + β (T − T0))", real())
+    convection: float | str = _f("natural", "W/m²K, the convection coefficient, or 'natural': "
+                                 "Churchill–Chu's correlation for a cylinder in still air at the coil's "
+                                 "outer diameter (docs/drive.md)", ("float_or", 0, math.inf, True, False, ["natural"]))
+    orientation: str = _f("vertical", "the coil axis in the 'natural' correlation: 'vertical' (a hanging "
+                          "muscle; Churchill–Chu's vertical surface over the coil's length) or 'horizontal' "
+                          "(Churchill–Chu's horizontal cylinder)", ("choice", ["vertical", "horizontal"]))
+    T_ambient: float | None = _f(None, "°C, the air's temperature (default loading.T0)", real(-273.15, lo_open=True))
+    emissivity: float = _f(0.0, "surface emissivity for radiation to the surroundings at T_ambient "
+                           "(0: none)", real(0, 1))
+    heat_capacity: float = _f(1700.0, "J/(kg K), the fiber's specific heat (nylon 6,6 about 1.7 kJ/kg K)",
+                              _POSITIVE)
+    conductivity: float = _f(0.25, "W/(m K), the fiber's thermal conductivity (for the Biot number; "
+                             "nylon 6,6 about 0.25)", _POSITIVE)
+    heater_mass: float = _f(0.0, "mg, the heater's mass (a silver coating, a wire) heated with the fiber",
+                            real(0))
+    heater_heat_capacity: float = _f(235.0, "J/(kg K), the heater's specific heat (silver 235)", _POSITIVE)
+    sweep_range: list = _f([0.002, 2.0], "Hz, [lowest, highest] frequency of `tcpa drive --sweep`", ("range",))
+    sweep_points: int = _f(13, "frequencies of the sweep (log-spaced)", ("int", 3, 200))
+
+
 SECTIONS: dict[str, type] = {cls.section_name: cls for cls in (
-    Model, Fiber, Periodic, Geometry, Twist, Material, Core, Loading, Mesh, Contact, Solver, Output)}
+    Model, Fiber, Periodic, Geometry, Twist, Material, Core, Loading, Mesh, Contact, Solver, Output, Drive)}

@@ -89,11 +89,13 @@ def _toml_value(v: Any) -> str:
     return tomli_w.dumps({"x": v}).split("=", 1)[1].strip()
 
 
-def to_toml(cfg: Any, comments: bool = True) -> str:
+def to_toml(cfg: Any, comments: bool = True, exclude: tuple[str, ...] = ()) -> str:
     """The config as TOML; with comments, each key carries its documentation and units and the
-    unset optional keys are shown commented out."""
+    unset optional keys are shown commented out; the sections in exclude are left out."""
     lines: list[str] = []
     for name in SECTIONS:
+        if name in exclude:
+            continue
         sec = getattr(cfg, name)
         lines.append(f"[{name}]")
         for f in fields(sec):

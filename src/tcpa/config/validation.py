@@ -37,6 +37,8 @@ class ConfigError(ValueError):
 
 # Value rules: ("float", lo, hi, lo_open, hi_open) | ("int", lo, hi) | ("choice", options)
 # | ("bool",) | ("poly",) (a list of 3 numbers) | ("range",) (a list [low, high], low < high)
+# | ("float_or", lo, hi, lo_open, hi_open, words) (a number under the float rule, or one of the
+# words) | ("table",) (a list of [x, y] pairs of finite numbers, x increasing)
 def real(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,
          hi_open: bool = False) -> tuple:
     """The rule of a real-valued field: lo <= x <= hi, with either bound open (strict)."""
@@ -86,6 +88,20 @@ def check_value(key: str, value: Any, rule: tuple) -> Any:
         if not _numbers(value, 3):
             raise ConfigError(key, value, "must be a list of 3 finite numbers [c2, c1, c0]")
         return [float(v) for v in value]
+    if kind == "float_or":
+        if value in rule[5]:
+            return value
+        if isinstance(value, str):
+            raise ConfigError(key, value, "must be a number or one of " + ", ".join(repr(w) for w in rule[5]))
+        return check_value(key, value, ("float",) + tuple(rule[1:5]))
+    if kind == "table":
+        if not isinstance(value, list) or len(value) < 2 or not all(_numbers(r, 2) for r in value):
+            raise ConfigError(key, value, "must be a list of at least 2 [x, y] pairs of finite numbers")
+        xs = [float(r[0]) for r in value]
+        for i in range(1, len(xs)):
+            if xs[i] <= xs[i - 1]:
+                raise ConfigError(f"{key}[{i}]", value[i], f"its first entries must increase (after {xs[i - 1]:g})")
+        return [[float(a), float(b)] for a, b in value]
     if kind == "range":
         if not _numbers(value, 2) or value[0] >= value[1]:
             raise ConfigError(key, value, "must be a list [low, high] of 2 finite numbers, low < high")
@@ -140,6 +156,15 @@ def check_config(cfg: Config) -> None:
                           "27-node hexahedron with spurious zero-energy modes)")
     if cfg.mesh.around % 4:
         raise ConfigError("mesh.around", cfg.mesh.around, "must be a multiple of 4 (>= 8)")
+    dr = cfg.drive
+    if dr.waveform == "table" and dr.table is None:
+        raise ConfigError("drive.table", None, "needed with drive.waveform = 'table': [[time s, value], ...]")
+    if dr.table is not None and dr.table[0][0] < 0:
+        raise ConfigError("drive.table[0]", dr.table[0], "its time must be >= 0 s")
+    if dr.table is not None and any(v < 0 for _, v in dr.table):
+        raise ConfigError("drive.table", dr.table, "its values (A, V or W) must be >= 0")
+    if dr.beta < 0 and 1.0 + dr.beta * (max(ld.T0, ld.T_end) - ld.T0) <= 0:
+        raise ConfigError("drive.beta", dr.beta, f"makes R(T) <= 0 below loading.T_end = {ld.T_end:g} °C")
     check_material(cfg)
 
 

@@ -110,8 +110,12 @@ def _front_plot(table, xm: str, ym: str, idx: np.ndarray, path: Path, title: str
 
 def _fmt(v) -> str:
     if isinstance(v, (float, np.floating)):
-        return "—" if not np.isfinite(v) else f"{v:.4g}"
+        return "—" if not np.isfinite(v) else f"{(v if v != 0 else 0.0):.4g}"
     return str(v)
+
+
+#: measures whose best design is the lowest (the earliest touch); the others the highest
+LOWEST = ("touch_temperature",)
 
 
 def write_map_outputs(spec: MapSpec, designs, results: dict, out: Path, wall_s: float) -> dict:
@@ -156,13 +160,14 @@ def _report(spec: MapSpec, table, fronts: dict, wall_s: float) -> str:
                                   "per design on a worker" if len(ran) and wall_s > 0 else "") + ".", "",
              "Axes: " + "; ".join(f"{a.name} = {', '.join(_fmt(v) for v in a.values)}" for a in spec.axes), ""]
     ok = table[table["status"].isin(["done", "cached"])]
-    lines += ["## Best designs", "", "| measure | best | " + " | ".join(names) + " |",
+    lines += ["## Best designs", "", "The highest of each measure (the touch temperature: the lowest, where turns "
+              "close first).", "", "| measure | best | " + " | ".join(names) + " |",
               "|---|---|" + "---|" * len(names)]
     for m in spec.columns:
         col = ok[m]
         if not col.notna().any():
             continue
-        best = ok.loc[col.idxmax()]
+        best = ok.loc[col.idxmin() if m in LOWEST else col.idxmax()]
         lines.append(f"| {m} ({_unit(m)}) | {_fmt(best[m])} | " + " | ".join(_fmt(best[n]) for n in names) + " |")
     lines += ["", "## Trends along each axis", "",
               "Each axis swept with the others at " + ", ".join(f"{k} = {_fmt(v)}" for k, v in spec.fixed.items())

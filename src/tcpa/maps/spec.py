@@ -4,7 +4,7 @@ A map file is TOML:
 
     [map]       name, title, measures (default all), temperatures (extra strokes, °C),
                 heatmap = {x, y} (default every pair of axes), fixed = {axis = value} (where the
-                heat maps cut the other axes; default each axis' first value)
+                heat maps and trends cut the other axes; default each axis' middle value)
     [base]      overrides of tcpa's default config (model.kind = "periodic" unless set)
     [axes]      one entry per axis: a config key ("twist.surface_angle", "loading.load",
                 "twist.chirality", ...) or a design variable (`spring_index`: D / d, sets
@@ -230,7 +230,7 @@ def load_map(name_or_path: str) -> MapSpec:
             raise ConfigError(f"map.fixed.{k}", v, "not an axis of the map; allowed: " + ", ".join(names))
         if v not in next(a for a in axes if a.name == k).values:
             raise ConfigError(f"map.fixed.{k}", v, "must be one of the axis' values")
-    fixed = {a.name: fixed.get(a.name, a.values[0]) for a in axes}
+    fixed = {a.name: fixed.get(a.name, a.values[len(a.values) // 2]) for a in axes}
     hm = head.get("heatmap")
     if hm is None:
         pairs = tuple((a.name, b.name) for a, b in itertools.combinations(axes, 2)

@@ -92,9 +92,11 @@ nav:
       - tcpa.fem.model: api/fem-model.md
       - tcpa.studies: api/studies.md
       - tcpa.maps: api/maps.md
+      - tcpa.drive: api/drive.md
       - tcpa.render: api/render.md
   - Studies: studies.md
   - Design maps and search: maps.md
+  - Electrical drive: drive.md
   - Verification: verification.md
   - Status: status.md
   - Results in ParaView: paraview.md

@@ -65,6 +65,11 @@ def allowed(rule: tuple) -> str:
         return "a list of 3 finite numbers `[c2, c1, c0]`"
     if kind == "range":
         return "a list `[low, high]` of 2 finite numbers, low < high"
+    if kind == "float_or":
+        words = ", ".join(f"`{toml_value(w)}`" for w in rule[5])
+        return allowed(("float",) + tuple(rule[1:5])) + f", or {words}"
+    if kind == "table":
+        return "a list of `[x, y]` pairs of finite numbers, x increasing"
     raise AssertionError(f"unknown rule {rule!r}: teach docs/gen/config_reference.py about it")
 
 
@@ -88,6 +93,10 @@ def bad_value(rule: tuple):
         return [1.0, 2.0]
     if kind == "range":
         return [100.0, -150.0]
+    if kind == "float_or":
+        return "nonsense"
+    if kind == "table":
+        return [[1.0, 0.0], [0.5, 1.0]]
     raise AssertionError(f"unknown rule {rule!r}")
 
 

@@ -92,7 +92,7 @@ nav:
       - tcpa.fem.model: api/fem-model.md
       - tcpa.studies: api/studies.md
       - tcpa.maps: api/maps.md
-      - tcpa.drive: api/drive.md
+      - tcpa.heating: api/drive.md
       - tcpa.render: api/render.md
   - Studies: studies.md
   - Design maps and search: maps.md

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 import tcpa
-from tcpa.drive import HeatBalance, drive
+from tcpa.heating import HeatBalance, drive
 
 
 def main() -> None:

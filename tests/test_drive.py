@@ -11,7 +11,7 @@ import pytest
 import tcpa
 from tcpa.cli import main
 from tcpa.config import ConfigError
-from tcpa.drive import HeatBalance, drive, natural_convection, sweep
+from tcpa.heating import HeatBalance, drive, natural_convection, sweep
 
 CELL = {"model.kind": "periodic", "output.xdmf": False}
 

@@ -12,7 +12,8 @@ The library in five names (units everywhere: mm, N, MPa, °C, degrees):
 `Config` is the validated, frozen configuration; `simulate` runs one case in memory and
 returns a `Result`; `load` reads a result folder back; `study` runs one of the paper's studies
 (or a study file) in parallel; `design_map` runs a design map (thousands of periodic-cell
-designs) in parallel; `drive` drives the muscle electrically in time. The command line (`tcpa run`, `tcpa study`, `tcpa map`, `tcpa optimize`)
+designs) in parallel; `drive` drives the muscle electrically in time; `calibrate` fits material parameters to
+measured curves. The command line (`tcpa run`, `tcpa study`, `tcpa map`, `tcpa optimize`)
 sits on top of these.
 """
 
@@ -21,13 +22,14 @@ __version__ = "0.1.0"
 from .config import Config, ConfigError  # noqa: E402
 
 __all__ = ["Config", "ConfigError", "DriveResult", "MapResult", "Result", "StepFailure", "StudyResult",
-           "design_map", "drive", "load", "simulate", "study", "__version__"]
+           "calibrate", "design_map", "drive", "load", "simulate", "study", "__version__"]
 
 _LAZY = {"simulate": ("simulation", "simulate"), "Result": ("results", "Result"),
          "load": ("results", "load"), "study": ("studies", "study"),
          "StudyResult": ("studies", "StudyResult"), "StepFailure": ("solve.stepping", "StepFailure"),
          "design_map": ("maps", "design_map"), "MapResult": ("maps", "MapResult"),
-         "drive": ("drive", "drive"), "DriveResult": ("drive", "DriveResult")}
+         "drive": ("heating", "drive"), "DriveResult": ("heating", "DriveResult"),
+         "calibrate": ("calibration", "calibrate")}
 
 
 def __getattr__(name: str):

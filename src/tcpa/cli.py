@@ -54,6 +54,12 @@ def _parser() -> argparse.ArgumentParser:
     dr.add_argument("--sweep", action="store_true", help="also sweep the square wave's frequency "
                     "(drive.sweep_range, sweep_points): sweep.csv and the -3 dB frequency")
     dr.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    ca = sub.add_parser("calibrate", help="fit material parameters to measured curves (a calibration file)")
+    ca.add_argument("file", help="calibration .toml ([calibrate], [base], [[curve]]: docs/calibration.md)")
+    ca.add_argument("-o", "--output", default="calibration", help="output folder (default: ./calibration)")
+    ca.add_argument("--max-evaluations", type=int, default=60, help="at most this many residual "
+                    "evaluations (each a model run per curve; default 60)")
+    ca.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     for name, what in (("map", "run a design map: every design of a grid on the periodic cell, in parallel"),
                        ("optimize", "search a map file's [optimize] table for the best design, then "
                         "check it as a full coil")):
@@ -128,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
             return _study(args)
         if args.command in ("map", "optimize"):
             return _map(args)
+        if args.command == "calibrate":
+            return _calibrate(args)
         if args.command == "view":
             return _view(args)
         cfg = load_config(args.config) if args.config else default_config()
@@ -259,7 +267,7 @@ def _study(args) -> int:
 
 def _drive(args, cfg) -> int:
     """`tcpa drive`: the model's curve once (heating and cooling), then the heat balance in time."""
-    from .drive import run_drive
+    from .heating import run_drive
     from .solve.stepping import StepFailure
 
     if cfg.model.kind == "fiber":
@@ -287,6 +295,26 @@ def _drive(args, cfg) -> int:
           + (f", stroke amplitude {amp:.3g} %" if amp is not None else "")
           + f", efficiency {s['efficiency']:.3g}; {args.output}/drive.csv, drive.png, drive.json")
     return 0
+
+
+def _calibrate(args) -> int:
+    """`tcpa calibrate`: the file and its curves checked before anything runs."""
+    from .calibration import calibrate, load_calibration
+
+    spec = load_calibration(args.file)
+    if args.max_evaluations < 1:
+        raise ConfigError("--max-evaluations", args.max_evaluations, "must be >= 1")
+    _sigterm_as_interrupt()
+    try:
+        fit = calibrate(spec, Path(args.output), max_nfev=args.max_evaluations,
+                        log=None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True)))
+    except KeyboardInterrupt:
+        print("tcpa: interrupted (nothing written)", file=sys.stderr)
+        return 130
+    print(f"tcpa calibrate {spec.name}: {fit['status']}; "
+          + ", ".join(f"{k} = {p['value']:.5g} ± {p['std']:.2g}" for k, p in fit["parameters"].items())
+          + f"; {args.output}/fit.json, fit.png, fitted.toml")
+    return 0 if fit["success"] else 3
 
 
 def _map(args) -> int:

@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "CHOY1984",
     "Sigmoid",
     "Polynomial",
+    "Tabulated",
     "TransverselyIsotropic",
     "Isotropic",
     "fiber_material",
@@ -30,6 +32,11 @@ NYLON66 = dict(E11_glassy=2390.0, E11_rubbery=250.0, E22_glassy=1290.0, E22_rubb
                alpha22=[8.288e-4 * 1e-5, 9.698e-2 * 1e-5, 14.08 * 1e-5],
                density=1140.0)  # kg/m³ (docs/model.md, "Load modes")
 EPOXY = dict(E=1000.0, nu=0.35, alpha=3.5e-5)
+#: Oriented dry nylon 6,6: compliances (1e-9 Pa⁻¹ = 1e-3 MPa⁻¹; 1 = fiber axis) from C. L. Choy,
+#: W. P. Leung, Y. W. Mak, "Mechanical relaxations and moduli of oriented nylon 66 and nylon 6"
+#: (1984); S13 = S12, S33 = S22, S66 = S55, S44 = 2 (S22 − S23).
+CHOY1984 = dict(T=[-40.0, 40.0, 90.0, 150.0], S11=[0.120, 0.182, 0.278, 0.82], S12=[-0.046, -0.070, -0.115, -0.36],
+                S22=[0.212, 0.290, 0.41, 0.97], S23=[-0.106, -0.151, -0.216, -0.54], S55=[0.67, 0.90, 1.15, 3.02])
 
 
 @dataclass(frozen=True)
@@ -70,6 +77,66 @@ class Polynomial:
 
 
 ZERO = Polynomial(0.0, 0.0, 0.0)
+
+
+class Tabulated:
+    """A quantity tabulated against temperature (°C), interpolated monotonically between its
+    points and exactly at them: a PCHIP (shape-preserving cubic) of log |x| (log = True: moduli,
+    compliances, of one sign) or of x; outside the points extended linearly (in log |x| or x) with
+    the end interval's slope. As an expansivity (1/°C) it has the integral of Polynomial."""
+
+    def __init__(self, T, values, log: bool = True):
+        from scipy.interpolate import PchipInterpolator
+
+        self.T = np.asarray(T, dtype=float)
+        v = np.asarray(values, dtype=float)
+        if len(self.T) < 2 or (np.diff(self.T) <= 0).any():
+            raise ValueError("Tabulated: temperatures must increase, at least 2")
+        self.sign = 1.0
+        if log:
+            if (v == 0).any() or (np.sign(v) != np.sign(v[0])).any():
+                raise ValueError("Tabulated: a log-interpolated quantity must keep one sign, never 0")
+            self.sign = float(np.sign(v[0]))
+            y = np.log(np.abs(v))
+        else:
+            y = v
+        self.log, self.values, self._y = log, v, y
+        self._p = PchipInterpolator(self.T, y, extrapolate=False)
+        self._P = self._p.antiderivative()
+        self._slopes = ((y[1] - y[0]) / (self.T[1] - self.T[0]), (y[-1] - y[-2]) / (self.T[-1] - self.T[-2]))
+
+    def _inner(self, T: float) -> float:
+        lo, hi = self.T[0], self.T[-1]
+        if T < lo:
+            return float(self._y[0] + self._slopes[0] * (T - lo))
+        if T > hi:
+            return float(self._y[-1] + self._slopes[1] * (T - hi))
+        return float(self._p(T))
+
+    def __call__(self, T: float) -> float:
+        y = self._inner(T)
+        return self.sign * math.exp(y) if self.log else y
+
+    def integral(self, T0: float, T: float) -> float:
+        """∫_{T0}^{T} x(τ) dτ (x an expansivity, interpolated linearly: a strain), exact for the
+        interpolant inside the table and its linear extension outside."""
+        if self.log:
+            raise ValueError("Tabulated.integral: only for a quantity interpolated in x (log = False)")
+        return self._F(T) - self._F(T0)
+
+    def _F(self, T: float) -> float:
+        lo, hi = self.T[0], self.T[-1]
+        inner = float(self._P(min(max(T, lo), hi)))
+        if T < lo:
+            d = T - lo
+            inner += self._y[0] * d + 0.5 * self._slopes[0] * d * d
+        elif T > hi:
+            d = T - hi
+            inner += self._y[-1] * d + 0.5 * self._slopes[1] * d * d
+        return inner
+
+    def scaled(self, k: float) -> "Tabulated":
+        return Tabulated(self.T, k * self.values, self.log and k != 0)
 
 
 def thermal_strain(alpha: Polynomial, T: float, T0: float, convention: str, T_ref: float) -> float:
@@ -120,21 +187,23 @@ class TransverselyIsotropic:
         stiffness_scale: multiplies C (CTE case f).
     """
 
-    E11: Sigmoid
-    E22: Sigmoid
-    G12: Sigmoid
-    nu12: float
-    nu23: float
-    alpha11: Polynomial
-    alpha22: Polynomial
+    E11: Sigmoid | Tabulated
+    E22: Sigmoid | Tabulated
+    G12: Sigmoid | Tabulated
+    nu12: float | Tabulated
+    nu23: float | Tabulated
+    alpha11: Polynomial | Tabulated
+    alpha22: Polynomial | Tabulated
     isotropic_elasticity: bool = False
     stiffness_scale: float = 1.0
 
     def compliance(self, T: float) -> np.ndarray:
+        nu12 = self.nu12(T) if callable(self.nu12) else self.nu12
+        nu23 = self.nu23(T) if callable(self.nu23) else self.nu23
         if self.isotropic_elasticity:
-            return isotropic_compliance(self.E11(T), self.nu12) / self.stiffness_scale
+            return isotropic_compliance(self.E11(T), nu12) / self.stiffness_scale
         return transversely_isotropic_compliance(self.E11(T), self.E22(T), self.G12(T),
-                                                 self.nu12, self.nu23) / self.stiffness_scale
+                                                 nu12, nu23) / self.stiffness_scale
 
     def stiffness(self, T: float) -> np.ndarray:
         """6x6 C(T) in the material frame (MPa)."""
@@ -163,12 +232,49 @@ class Isotropic:
         return np.array([e, e, e])
 
 
+class _Compliance:
+    """One engineering constant of the Choy table from its log-interpolated compliances."""
+
+    def __init__(self, what: str):
+        self.what = what
+        c = {k: Tabulated(CHOY1984["T"], np.array(CHOY1984[k]) * 1e-3) for k in ("S11", "S12", "S22", "S23", "S55")}
+        self.c = c
+
+    def __call__(self, T: float) -> float:
+        c = self.c
+        return {"E11": lambda: 1.0 / c["S11"](T), "E22": lambda: 1.0 / c["S22"](T),
+                "G12": lambda: 1.0 / c["S55"](T), "nu12": lambda: -c["S12"](T) / c["S11"](T),
+                "nu23": lambda: -c["S23"](T) / c["S22"](T)}[self.what]()
+
+
+#: the columns of a material table and their interpolation in log (moduli) or linear
+TABLE_COLUMNS = {"E11": True, "E22": True, "G12": True, "nu12": False, "nu23": False,
+                 "alpha11": False, "alpha22": False}
+
+
 def fiber_material(cfg) -> TransverselyIsotropic:
-    """The fiber material of a Config: preset, explicit overrides, then the paper's variant."""
+    """The fiber material of a Config: preset (the paper's sigmoid law, or Choy's tabulated
+    compliances), explicit overrides, a material table's columns, then the paper's variant."""
     m = cfg.material
     p = {k: (getattr(m, k) if getattr(m, k) is not None else v) for k, v in NYLON66.items()}
     sig = lambda g, r: Sigmoid(p[g], p[r], p["Tg"], p["sigmoid_rate"])  # noqa: E731
     a11, a22 = Polynomial(*p["alpha11"]), Polynomial(*p["alpha22"])
+    if m.preset == "choy1984":
+        law = {k: _Compliance(k) for k in ("E11", "E22", "G12", "nu12", "nu23")}
+    else:
+        law = {"E11": sig("E11_glassy", "E11_rubbery"), "E22": sig("E22_glassy", "E22_rubbery"),
+               "G12": sig("G12_glassy", "G12_rubbery"), "nu12": p["nu12"], "nu23": p["nu23"]}
+    if m.table is not None:
+        T = m.table["T"]
+        for col, log in TABLE_COLUMNS.items():
+            if col in m.table:
+                f = Tabulated(T, m.table[col], log)
+                if col == "alpha11":
+                    a11 = f
+                elif col == "alpha22":
+                    a22 = f
+                else:
+                    law[col] = f
     iso_el, scale = False, 1.0
     v = m.variant
     if v in ("mat1", "mat3"):
@@ -187,8 +293,7 @@ def fiber_material(cfg) -> TransverselyIsotropic:
         a22 = a11.scaled(0.5)
     elif v == "cte_f":
         scale = 10.0
-    return TransverselyIsotropic(sig("E11_glassy", "E11_rubbery"), sig("E22_glassy", "E22_rubbery"),
-                                 sig("G12_glassy", "G12_rubbery"), p["nu12"], p["nu23"], a11, a22,
+    return TransverselyIsotropic(law["E11"], law["E22"], law["G12"], law["nu12"], law["nu23"], a11, a22,
                                  iso_el, scale)
 
 

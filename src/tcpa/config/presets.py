@@ -25,8 +25,9 @@ def resolve(cfg: Config) -> Config:
         (2390.0, 23.0, 1000.0, 20.0)
     """
     m = cfg.material
+    fill = NYLON66 if m.preset == "nylon66" else {k: NYLON66[k] for k in ("alpha11", "alpha22", "density")}
     mat = dataclasses.replace(m, **{k: (getattr(m, k) if getattr(m, k) is not None else v)
-                                    for k, v in NYLON66.items()},
+                                    for k, v in fill.items()},
                               T_ref=m.T_ref if m.T_ref is not None else cfg.loading.T0)
     c = cfg.core
     core = dataclasses.replace(c, **{k: (getattr(c, k) if getattr(c, k) is not None else v)

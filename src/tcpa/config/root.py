@@ -87,8 +87,9 @@ class Config:
             5.0
             >>> cfg = Config.from_toml("my_coil.toml")  # a file  # doctest: +SKIP
         """
-        data = tomlio.read_file(source) if tomlio.is_path(source) else tomlio.read_text(source)
-        return cls(**tomlio.sections_from_dict(data))
+        if tomlio.is_path(source):
+            return load_config(source)
+        return cls(**tomlio.sections_from_dict(tomlio.read_text(source)))
 
     def to_toml(self, comments: bool = True) -> str:
         """The config as TOML text; `Config.from_toml` of it gives back an equal config.
@@ -159,8 +160,12 @@ def config_from_dict(data: dict) -> Config:
 
 
 def load_config(path: str | Path) -> Config:
-    """Read a TOML file into a validated Config."""
-    return Config(**tomlio.sections_from_dict(tomlio.read_file(path)))
+    """Read a TOML file into a validated Config (a material table's path relative to the file)."""
+    doc = tomlio.read_file(path)
+    table = doc.get("material", {}).get("table") if isinstance(doc.get("material"), dict) else None
+    if isinstance(table, str) and not Path(table).is_absolute():
+        doc["material"]["table"] = str(Path(path).parent / table)
+    return Config(**tomlio.sections_from_dict(doc))
 
 
 def default_config() -> Config:

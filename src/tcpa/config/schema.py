@@ -132,7 +132,13 @@ class Material(_Section):
     """[material]: the fiber material (MPa, °C, 1/°C); unset constants come from the preset."""
 
     section_name = "material"
-    preset: str = _f("nylon66", "fiber material preset", ("choice", ["nylon66"]))
+    preset: str = _f("nylon66", "fiber material preset: 'nylon66' (the paper's sigmoid law, Tables 1-2) or "
+                     "'choy1984' (oriented dry nylon 6,6's measured compliances, -40 to 150 °C; the "
+                     "paper's CTE; docs/model.md 'Material law')", ("choice", ["nylon66", "choy1984"]))
+    table: dict | None = _f(None, "a material table: a CSV file (columns T and any of E11, E22, G12, nu12, "
+                            "nu23, alpha11, alpha22, units in the header, e.g. 'E11 (MPa)'; a path relative "
+                            "to the config file) whose columns override the preset, interpolated "
+                            "monotonically (moduli in log); read into the config", ("material_table",))
     variant: str = _f("reference", "the paper's variants: 'reference' (= mat4), 'mat1'..'mat4' "
                       "(isotropic / anisotropic elasticity and CTE), 'cte_a'..'cte_f' (docs/model.md "
                       "'Material law')",

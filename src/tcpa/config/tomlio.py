@@ -86,6 +86,8 @@ def to_dict(cfg: Any) -> dict:
 
 
 def _toml_value(v: Any) -> str:
+    if isinstance(v, dict):  # an inline table (a material table's columns)
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return tomli_w.dumps({"x": v}).split("=", 1)[1].strip()
 
 

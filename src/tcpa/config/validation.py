@@ -94,6 +94,8 @@ def check_value(key: str, value: Any, rule: tuple) -> Any:
         if isinstance(value, str):
             raise ConfigError(key, value, "must be a number or one of " + ", ".join(repr(w) for w in rule[5]))
         return check_value(key, value, ("float",) + tuple(rule[1:5]))
+    if kind == "material_table":
+        return read_material_table(key, value)
     if kind == "table":
         if not isinstance(value, list) or len(value) < 2 or not all(_numbers(r, 2) for r in value):
             raise ConfigError(key, value, "must be a list of at least 2 [x, y] pairs of finite numbers")
@@ -107,6 +109,78 @@ def check_value(key: str, value: Any, rule: tuple) -> Any:
             raise ConfigError(key, value, "must be a list [low, high] of 2 finite numbers, low < high")
         return [float(v) for v in value]
     raise AssertionError(kind)
+
+
+_TABLE_UNITS = {  # column: {unit: factor to MPa, °C or 1/°C}
+    "T": {"°C": 1.0, "C": 1.0, "degC": 1.0},
+    "E11": {"MPa": 1.0, "GPa": 1e3}, "E22": {"MPa": 1.0, "GPa": 1e3}, "G12": {"MPa": 1.0, "GPa": 1e3},
+    "nu12": {"": 1.0, "-": 1.0}, "nu23": {"": 1.0, "-": 1.0},
+    "alpha11": {"1/°C": 1.0, "1/K": 1.0, "1/C": 1.0, "ppm/K": 1e-6, "ppm/°C": 1e-6},
+    "alpha22": {"1/°C": 1.0, "1/K": 1.0, "1/C": 1.0, "ppm/K": 1e-6, "ppm/°C": 1e-6}}
+
+
+def read_material_table(key: str, value: Any) -> dict:
+    """A material table as {column: [values]} in MPa, °C and 1/°C: from a CSV file (a path;
+    header 'name (unit)') or an inline table (a resolved config's). ConfigError naming the file,
+    row and column of what is wrong."""
+    import csv
+
+    if isinstance(value, dict):
+        src, rows = key, None
+        cols = {k: v for k, v in value.items()}
+    elif isinstance(value, str):
+        src = value
+        try:
+            with open(value, newline="") as fh:
+                rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
+        except OSError as exc:
+            raise ConfigError(key, value, f"cannot be read ({exc.strerror})") from None
+        if len(rows) < 3:
+            raise ConfigError(key, value, "needs a header and at least 2 rows")
+        cols, names = {}, []
+        for j, head in enumerate(rows[0]):
+            name, _, unit = head.strip().partition("(")
+            name, unit = name.strip(), unit.rstrip(") ").strip()
+            if name not in _TABLE_UNITS:
+                raise ConfigError(key, value, f"column {j + 1} '{head.strip()}': unknown; allowed: "
+                                  + ", ".join(_TABLE_UNITS))
+            if unit not in _TABLE_UNITS[name]:
+                raise ConfigError(key, value, f"column {name}: unit '{unit}' unknown; allowed: "
+                                  + ", ".join(repr(u) for u in _TABLE_UNITS[name]))
+            names.append((name, _TABLE_UNITS[name][unit]))
+        for name, _ in names:
+            cols[name] = []
+        for i, r in enumerate(rows[1:], start=2):
+            if len(r) != len(names):
+                raise ConfigError(key, value, f"row {i}: {len(r)} values, the header has {len(names)}")
+            for (name, factor), cell in zip(names, r):
+                try:
+                    x = float(cell)
+                except ValueError:
+                    raise ConfigError(key, value, f"row {i}, column {name}: '{cell.strip()}' is not a number") from None
+                if not math.isfinite(x):
+                    raise ConfigError(key, value, f"row {i}, column {name}: must be finite")
+                cols[name].append(x * factor)
+    else:
+        raise ConfigError(key, value, "must be a CSV file's path")
+    if "T" not in cols:
+        raise ConfigError(key, src, "has no column T (°C)")
+    extra = [c for c in cols if c not in _TABLE_UNITS]
+    if extra or len(cols) < 2:
+        raise ConfigError(key, src, "needs T and at least one of " + ", ".join(c for c in _TABLE_UNITS if c != "T"))
+    n = len(cols["T"])
+    if any(len(v) != n for v in cols.values()) or n < 2:
+        raise ConfigError(key, src, "every column needs the same number (>= 2) of values")
+    T = [float(t) for t in cols["T"]]
+    row = (lambda i: f"row {i + 2}") if rows is not None else (lambda i: f"entry {i}")
+    for i in range(1, n):
+        if T[i] <= T[i - 1]:
+            raise ConfigError(key, src, f"{row(i)}: T = {T[i]:g} must increase (after {T[i - 1]:g})")
+    for c in ("E11", "E22", "G12"):
+        for i, x in enumerate(cols.get(c, [])):
+            if x <= 0:
+                raise ConfigError(key, src, f"{row(i)}, column {c}: {x:g} must be > 0")
+    return {c: [float(x) for x in v] for c, v in cols.items()}
 
 
 def check_fields(section: Any) -> None:
@@ -165,6 +239,16 @@ def check_config(cfg: Config) -> None:
         raise ConfigError("drive.table", dr.table, "its values (A, V or W) must be >= 0")
     if dr.beta < 0 and 1.0 + dr.beta * (max(ld.T0, ld.T_end) - ld.T0) <= 0:
         raise ConfigError("drive.beta", dr.beta, f"makes R(T) <= 0 below loading.T_end = {ld.T_end:g} °C")
+    m = cfg.material
+    if m.preset == "choy1984":
+        for k in ("E11_glassy", "E11_rubbery", "E22_glassy", "E22_rubbery", "G12_glassy", "G12_rubbery",
+                  "nu12", "nu23", "Tg", "sigmoid_rate"):
+            if getattr(m, k) is not None:
+                raise ConfigError(f"material.{k}", getattr(m, k), "has no meaning with material.preset = "
+                                  "'choy1984' (tabulated compliances): use a material.table column")
+        if m.variant in ("mat1", "mat2", "mat3"):
+            raise ConfigError("material.variant", m.variant, "needs the sigmoid law of material.preset = "
+                              "'nylon66'")
     check_material(cfg)
 
 
@@ -205,6 +289,9 @@ def check_material(cfg: Config) -> None:
     """
     fib = fiber_material(cfg)
     lo, hi = sorted((cfg.loading.T0, cfg.loading.T_end))
+    if cfg.material.preset != "nylon66" or cfg.material.table is not None:
+        _check_tabulated(cfg, fib, lo, hi)
+        return
     n = max(math.ceil(hi - lo), 0)
     step = (lo + 1.0) - lo
 
@@ -240,6 +327,34 @@ def check_material(cfg: Config) -> None:
             raise ConfigError("core", cfg.core, f"positive-definite stiffness required ({exc})") from None
 
 
+def _check_tabulated(cfg: Config, fib, lo: float, hi: float) -> None:
+    """A tabulated law, point by point: the run's 1 °C grid and its ends, and the table's own
+    temperatures within the run; the first failure names the nearest table row."""
+    import numpy as np
+
+    grid = sorted(set(np.arange(lo, hi, 1.0).tolist() + [hi]))
+    table = cfg.material.table
+    if table is not None:
+        grid = sorted(set(grid) | {t for t in table["T"] if lo <= t <= hi})
+    for T in grid:
+        try:
+            fib.stiffness(T)
+        except ValueError as exc:
+            if table is not None:
+                i = int(np.argmin(np.abs(np.array(table["T"]) - T)))
+                raise ConfigError("material.table", f"row {i + 2} (T = {table['T'][i]:g} °C)",
+                                  f"its stiffness is not positive definite near {T:g} °C ({exc})") from None
+            raise ConfigError("material", f"{cfg.material.preset} at T={T:.0f} °C",
+                              f"elastic constants must give a positive-definite stiffness ({exc})") from None
+    if cfg.core.radius > 0:
+        from ..materials import core_material
+
+        try:
+            core_material(cfg).stiffness(cfg.loading.T0)
+        except ValueError as exc:
+            raise ConfigError("core", cfg.core, f"positive-definite stiffness required ({exc})") from None
+
+
 def config_warnings(cfg: Config) -> list[str]:
     """Valid but noteworthy inputs, one line each (temperatures outside the CTE fit's data).
 
@@ -249,6 +364,12 @@ def config_warnings(cfg: Config) -> list[str]:
         'loading.T_end = 150 °C is outs'
     """
     out = []
+    if cfg.material.preset == "choy1984":
+        for key in ("T0", "T_end"):
+            T = getattr(cfg.loading, key)
+            if not -40.0 <= T <= 150.0:
+                out.append(f"loading.{key} = {T:g} °C is outside Choy's data [-40, 150] °C "
+                           "(material.preset = 'choy1984'): the compliances are extrapolated there")
     lo, hi = cfg.material.cte_data_range
     for key in ("T0", "T_end"):
         T = getattr(cfg.loading, key)

@@ -1,4 +1,4 @@
-"""Driving the muscle electrically (docs/drive.md): a lumped heat balance in time, driven by a
+"""Driving the muscle electrically (docs/drive.md; `tcpa.drive` is this module's `drive`): a lumped heat balance in time, driven by a
 current, a voltage or a power, and the mechanical response from the model's stroke–temperature
 (or, isometric, force–temperature) curve, computed once.
 

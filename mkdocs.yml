@@ -97,6 +97,7 @@ nav:
   - Studies: studies.md
   - Design maps and search: maps.md
   - Electrical drive: drive.md
+  - Measured fiber data and calibration: calibration.md
   - Verification: verification.md
   - Status: status.md
   - Results in ParaView: paraview.md

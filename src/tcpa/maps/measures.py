@@ -24,14 +24,16 @@ import numpy as np
 __all__ = ["axial_stiffness", "evaluate_design", "isotonic_measures"]
 
 
-def axial_stiffness(model, T: float) -> float:
-    """N/mm: the model's passive axial stiffness at the unloaded reference state and uniform
-    temperature T (°C) (SolidModel.axial_dof)."""
+def axial_stiffness(model, T: float, state=None, load: float = 0.0) -> float:
+    """N/mm: the model's axial stiffness (SolidModel.axial_dof) at the uniform temperature T (°C)
+    and an equilibrium state under the load (N): by default the unloaded reference state, the
+    equilibrium at T0 only; at another temperature pass the converged state there (a Result's
+    `state`)."""
     from scipy.sparse.linalg import spsolve
 
     i, f = model.axial_dof
-    problem = model.problem(T, 0.0)
-    ev = problem.evaluate(model.initial_state(), True)
+    problem = model.problem(T, load)
+    ev = problem.evaluate(model.initial_state() if state is None else state, True)
     K = problem.structure.matrix(ev.tangent).tocsc()
     e = np.zeros(K.shape[0])
     e[i] = 1.0

@@ -63,6 +63,13 @@ def test_a_fit_whose_bounds_exclude_the_truth_says_so(measured):
     assert fit["parameters"]["E11_rubbery"]["at_bound"] and "E11_rubbery at its upper bound" in fit["status"]
 
 
+@pytest.mark.slow
+def test_a_fit_stopped_before_it_converges_says_so(measured):
+    (measured / "cal.toml").write_text(CAL.format(lo1=100.0, hi1=1000.0))
+    fit = calibrate(measured / "cal.toml", max_nfev=2)
+    assert not fit["success"] and "no convergence in" in fit["status"]
+
+
 @pytest.mark.parametrize("curve_csv, extra, where", [
     ("temperature (°C),stroke_percent\n23,0\n50,1\n", "", "needs the columns temperature and force"),
     ("temperature (°C),force (N)\n23,0\n23,1\n", "", "row 3: the temperature must increase"),

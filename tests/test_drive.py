@@ -108,11 +108,11 @@ def test_the_sweep_falls_with_frequency_past_its_minus_3db_point(cell_result):
 
 @pytest.mark.parametrize("key, value, field", [
     ("R0", -1.0, "drive.R0"), ("duty", 1.0, "drive.duty"), ("duty", 0.0, "drive.duty"),
-    ("table", [[0.0, 1.0], [5.0, 0.0], [5.0, 1.0]], "drive.table[2]"),
+    ("table", [[0.0, 1.0], [5.0, 0.0], [5.0, 1.0]], "drive.table = .*entry 2: 5 after 5"),
     ("convection", "forced", "drive.convection"), ("source", "battery", "drive.source"),
     ("emissivity", 1.5, "drive.emissivity")])
 def test_bad_drive_values_are_refused_naming_the_field(key, value, field):
-    with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ConfigError, match=field if ".*" in field else field.replace("[", r"\[").replace("]", r"\]")):
         _cfg(**{key: value})
 
 

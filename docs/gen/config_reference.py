@@ -70,6 +70,8 @@ def allowed(rule: tuple) -> str:
         return allowed(("float",) + tuple(rule[1:5])) + f", or {words}"
     if kind == "table":
         return "a list of `[x, y]` pairs of finite numbers, x increasing"
+    if kind == "material_table":
+        return "a CSV file's path (docs/calibration.md, 'Material tables')"
     raise AssertionError(f"unknown rule {rule!r}: teach docs/gen/config_reference.py about it")
 
 
@@ -97,6 +99,8 @@ def bad_value(rule: tuple):
         return "nonsense"
     if kind == "table":
         return [[1.0, 0.0], [0.5, 1.0]]
+    if kind == "material_table":
+        return "no_such_fiber.csv"
     raise AssertionError(f"unknown rule {rule!r}")
 
 

@@ -102,7 +102,8 @@ def check_value(key: str, value: Any, rule: tuple) -> Any:
         xs = [float(r[0]) for r in value]
         for i in range(1, len(xs)):
             if xs[i] <= xs[i - 1]:
-                raise ConfigError(f"{key}[{i}]", value[i], f"its first entries must increase (after {xs[i - 1]:g})")
+                raise ConfigError(key, value, f"must have increasing first entries (entry {i}: {xs[i]:g} "
+                                  f"after {xs[i - 1]:g})")
         return [[float(a), float(b)] for a, b in value]
     if kind == "range":
         if not _numbers(value, 2) or value[0] >= value[1]:
@@ -134,7 +135,7 @@ def read_material_table(key: str, value: Any) -> dict:
             with open(value, newline="") as fh:
                 rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
         except OSError as exc:
-            raise ConfigError(key, value, f"cannot be read ({exc.strerror})") from None
+            raise ConfigError(key, value, f"must be a readable CSV file ({exc.strerror})") from None
         if len(rows) < 3:
             raise ConfigError(key, value, "needs a header and at least 2 rows")
         cols, names = {}, []

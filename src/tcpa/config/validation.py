@@ -321,6 +321,11 @@ def check_material(cfg: Config) -> None:
         raise ConfigError("material", f"nu12={fib.nu12:g}, nu23={fib.nu23:g} at T={first:.0f} °C",
                           "elastic constants must give a positive-definite stiffness "
                           f"({failure(first)})") from None
+    _check_core(cfg)
+
+
+def _check_core(cfg: Config) -> None:
+    """The core's stiffness positive definite (when there is a core)."""
     if cfg.core.radius > 0:
         try:
             core_material(cfg).stiffness(cfg.loading.T0)
@@ -347,13 +352,7 @@ def _check_tabulated(cfg: Config, fib, lo: float, hi: float) -> None:
                                   f"its stiffness is not positive definite near {T:g} °C ({exc})") from None
             raise ConfigError("material", f"{cfg.material.preset} at T={T:.0f} °C",
                               f"elastic constants must give a positive-definite stiffness ({exc})") from None
-    if cfg.core.radius > 0:
-        from ..materials import core_material
-
-        try:
-            core_material(cfg).stiffness(cfg.loading.T0)
-        except ValueError as exc:
-            raise ConfigError("core", cfg.core, f"positive-definite stiffness required ({exc})") from None
+    _check_core(cfg)
 
 
 def config_warnings(cfg: Config) -> list[str]:

@@ -62,13 +62,9 @@ def evaluate_design(doc: dict, measures: tuple[str, ...], temperatures: tuple[fl
     """Run one design's config document: isotonic, then (for the blocked force) isometric at its
     loaded length, and the passive stiffness; return {status: 'done' | 'failed', measures,
     wall_s, error?}."""
-    if threads:
-        try:
-            import numba
+    from ..studies.execute import pin_threads
 
-            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        except (ImportError, ValueError):
-            pass
+    pin_threads(threads)
     from ..config import config_from_dict
     from ..simulation import simulate
     from ..solve.stepping import StepFailure

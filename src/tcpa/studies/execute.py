@@ -20,7 +20,7 @@ from pathlib import Path
 from ..config import config_from_dict, resolve
 from ..results import write_atomic
 
-__all__ = ["FIELD_FILES", "execute_variant", "finished", "pack", "unpack"]
+__all__ = ["FIELD_FILES", "execute_variant", "finished", "pack", "pin_threads", "unpack"]
 
 FIELD_FILES = ("fields.xdmf", "fields.h5")
 
@@ -62,13 +62,8 @@ def finished(folder: Path, key: str) -> dict | None:
     return s if s.get("completed") and s.get("config_hash") == key else None
 
 
-def execute_variant(doc: dict, threads: int = 0, budget_s: float | None = None,
-                    prior: dict[str, bytes] | None = None, fields: bool = True) -> dict:
-    """Run one variant's config document in a scratch folder (on a Dask worker, or here),
-    starting from the packed files of an interrupted run (prior) if given, and return
-    {status: 'done' | 'resumed' | 'failed', key, wall_s, summary, error?, files (packed), bytes}.
-    Never raises for a failed run: the result says so, and its files (the converged increments
-    and the checkpoint) come back too."""
+def pin_threads(threads: int) -> None:
+    """On a worker: at most `threads` numba threads (0: leave them as they are)."""
     if threads:
         try:
             import numba
@@ -76,6 +71,16 @@ def execute_variant(doc: dict, threads: int = 0, budget_s: float | None = None,
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         except (ImportError, ValueError):
             pass
+
+
+def execute_variant(doc: dict, threads: int = 0, budget_s: float | None = None,
+                    prior: dict[str, bytes] | None = None, fields: bool = True) -> dict:
+    """Run one variant's config document in a scratch folder (on a Dask worker, or here),
+    starting from the packed files of an interrupted run (prior) if given, and return
+    {status: 'done' | 'resumed' | 'failed', key, wall_s, summary, error?, files (packed), bytes}.
+    Never raises for a failed run: the result says so, and its files (the converged increments
+    and the checkpoint) come back too."""
+    pin_threads(threads)
     from ..results import ResumeError
     from ..simulation import config_hash, run
     from ..solve.stepping import StepFailure

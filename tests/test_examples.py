@@ -138,3 +138,17 @@ def test_notebook_runs(tmp_path):
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
               if "image/png" in o.get("data", {})]
     assert len(images) == 2  # the curve and the chirality comparison
+
+
+# design_and_drive's coarse map (α_f 40° and 60°, spring index 4, 0.1 N, to 80 °C in 20 °C steps)
+# and the drive of its best design (0.12 A square wave at 0.01 Hz through 10 Ω, still air)
+COARSE_DESIGN = {"best_angle": 60.0, "best_index": 4.0, "specific_work": 3.6082316721761867,
+                 "time_constant": 102.00365216388967, "T_max": 77.83873255522629,
+                 "stroke_amplitude": 3.923522148917323}
+
+
+def test_design_and_drive_coarse(tmp_path):
+    out = load_example("design_and_drive").main(coarse=True, out_dir=tmp_path)
+    for key, value in COARSE_DESIGN.items():
+        assert out[key] == pytest.approx(value, rel=RTOL), key
+    assert (tmp_path / "design" / "map.csv").exists() and (tmp_path / "drive.csv").exists()

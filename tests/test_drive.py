@@ -141,3 +141,12 @@ def test_tcpa_drive_writes_its_files(tmp_path, capsys):
     bad.write_text('[model]\nkind = "fiber"\n')
     assert main(["drive", str(bad), "-o", str(tmp_path / "no")]) == 2
     assert "tcpa: error: model.kind = 'fiber'" in capsys.readouterr().err
+
+
+def test_a_held_muscle_is_driven_to_a_force():
+    cfg = tcpa.Config.default().replace(**CELL, **{"loading.mode": "isometric", "loading.load": 0.0,
+                                                   "drive.amplitude": 0.2})
+    r = drive(cfg)
+    assert "force" in r.table and "stroke_percent" not in r.table
+    assert r.summary["force_amplitude_N"] > 0 and r.summary["work_out_mJ"] == 0.0
+    assert np.array_equal(r.table["force"].to_numpy(), r.response.at(r.table["temperature"].to_numpy()))

@@ -290,9 +290,9 @@ def _drive(args, cfg) -> int:
         print("tcpa: interrupted", file=sys.stderr)
         return 130
     s = res.summary
-    amp = s.get("stroke_amplitude_percent")
-    print(f"tcpa drive: τ = {s['time_constant_s']:.3g} s, T up to {s['T_max_C']:.4g} °C"
-          + (f", stroke amplitude {amp:.3g} %" if amp is not None else "")
+    amp = (f", stroke amplitude {s['stroke_amplitude_percent']:.3g} %" if "stroke_amplitude_percent" in s
+           else f", force amplitude {s['force_amplitude_N']:.3g} N" if "force_amplitude_N" in s else "")
+    print(f"tcpa drive: τ = {s['time_constant_s']:.3g} s, T up to {s['T_max_C']:.4g} °C" + amp
           + f", efficiency {s['efficiency']:.3g}; {args.output}/drive.csv, drive.png, drive.json")
     return 0
 

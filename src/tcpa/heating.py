@@ -355,15 +355,16 @@ def drive(cfg: Config, *, result=None, duration: float | None = None, progress: 
         "energy_balance_error_J": float(E[-1] - Qc[-1] - Qr[-1] - hb.capacity * (T[-1] - T[0])),
         "work_out_mJ": W_out * 1e3, "efficiency": W_out / float(E[-1]) if E[-1] > 0 else math.nan,
     })
-    summary.update(_timing(t, y, hb, dur))
+    summary.update(_timing(t, y, hb, dur, resp.column))
     summary["wall_s"] = time.perf_counter() - t0
     return DriveResult(pd.DataFrame(table), summary, resp, hb)
 
 
-def _timing(t, y, hb: HeatBalance, duration: float) -> dict:
+def _timing(t, y, hb: HeatBalance, duration: float, column: str) -> dict:
     """The times to 90 % of the response's change on heating (from the drive's first switch-on)
     and cooling (from its first switch-off), and the amplitude over the last full period of a
-    square wave (the peak-to-peak of the response)."""
+    square wave (the peak-to-peak of the response: stroke_amplitude_percent, or
+    force_amplitude_N when held)."""
     out: dict = {}
     off = hb.t_off if hb.waveform == "step" else (hb.duty / hb.frequency if hb.waveform == "square" else None)
     on_end = off if off is not None and off < duration else duration
@@ -383,10 +384,8 @@ def _timing(t, y, hb: HeatBalance, duration: float) -> dict:
         period = 1.0 / hb.frequency
         last = t >= duration - period - 1e-12
         if duration >= 2 * period:
-            out["amplitude"] = float(y[last].max() - y[last].min())
-    key = "stroke_amplitude_percent" if "amplitude" in out else None
-    if key:
-        out[key] = out.pop("amplitude")
+            key = "stroke_amplitude_percent" if column == "stroke_percent" else "force_amplitude_N"
+            out[key] = float(y[last].max() - y[last].min())
     return out
 
 

@@ -80,3 +80,10 @@ def test_bad_tables_are_refused_naming_file_row_and_column(tmp_path, text, where
         tcpa.Config.default().replace(**{"material.table": str(p)})
     assert where in str(err.value), str(err.value)
     assert "material.table" in str(err.value) and str(err.value).count("\n") == 0
+
+
+def test_the_cte_scale_multiplies_both_expansivities():
+    base = tcpa.Config.default()
+    a = fiber_material(base).thermal_strains(100.0, 23.0, "integral", 23.0)
+    b = fiber_material(base.replace(**{"material.cte_scale": 1.7})).thermal_strains(100.0, 23.0, "integral", 23.0)
+    assert np.allclose(b, 1.7 * a, rtol=1e-12)

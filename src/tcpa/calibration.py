@@ -1,6 +1,6 @@
 """Calibration of material parameters to measured curves (docs/calibration.md): `tcpa calibrate
 FILE.toml` and `tcpa.calibrate(...)` fit chosen [material] parameters (rubbery moduli, Tg, the
-sigmoid rate, ...) by bounded least squares (SciPy's `least_squares`, trust-region reflective,
+sigmoid rate, a CTE scale `cte_scale`, ...) by bounded least squares (SciPy's `least_squares`, trust-region reflective,
 finite-difference Jacobian) to one or more measured curves, each run on the periodic cell (or the
 full coil) with its own geometry and load, and report the fitted values with their uncertainty
 from the Jacobian.
@@ -44,7 +44,7 @@ from .config import ConfigError, config_from_dict
 __all__ = ["CalibrationSpec", "Curve", "calibrate", "load_calibration"]
 
 _PARAMS = ("E11_glassy", "E11_rubbery", "E22_glassy", "E22_rubbery", "G12_glassy", "G12_rubbery", "nu12",
-           "nu23", "Tg", "sigmoid_rate", "density")
+           "nu23", "Tg", "sigmoid_rate", "cte_scale", "density")
 
 
 @dataclass(frozen=True)
@@ -161,7 +161,7 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     start = dict(head.get("start", {}))
     x0 = []
     for k, a, b in zip(names, lo, hi):
-        v = float(start.get(k, getattr(preset, k)))
+        v = float(start.get(k, getattr(preset, k) if getattr(preset, k) is not None else 1.0))  # cte_scale: 1
         if not a <= v <= b:
             raise ConfigError(f"calibrate.start.{k}", v, f"must lie within its bounds [{a:g}, {b:g}]")
         x0.append(v)

@@ -275,6 +275,8 @@ def fiber_material(cfg) -> TransverselyIsotropic:
                     a22 = f
                 else:
                     law[col] = f
+    if m.cte_scale is not None:
+        a11, a22 = a11.scaled(m.cte_scale), a22.scaled(m.cte_scale)
     iso_el, scale = False, 1.0
     v = m.variant
     if v in ("mat1", "mat3"):

@@ -167,6 +167,8 @@ class Material(_Section):
                                      "+ c0 (preset [-7.711e-9, -4.941e-7, -7.591e-6])", ("poly",))
     alpha22: list[float] | None = _f(None, "1/°C, radial CTE polynomial [c2, c1, c0] "
                                      "(preset [8.288e-9, 9.698e-7, 1.408e-4])", ("poly",))
+    cte_scale: float | None = _f(None, "multiplies both expansivities α11 and α22 (unset: 1; a calibration "
+                                 "parameter, tcpa calibrate)", _POSITIVE)
     density: float | None = _f(None, "kg/m³, fiber density for the specific work (preset 1140, "
                                "nylon 6,6: docs/model.md 'Load modes')", _POSITIVE)
     cte_data_range: list[float] = _f([-150.0, 100.0], "°C, [low, high] temperatures of the data the "

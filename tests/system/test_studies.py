@@ -67,7 +67,8 @@ def test_variants_of_the_same_config_run_once(tmp_path):
     # 'twin' differs from 'homochiral' only in spelling out the default chirality: same resolved
     # config, so it is copied from it, not computed again
     p = tmp_path / "mini.toml"
-    text = _coarse(33.0, 33.0, {"name": "twin", "twist": {"chirality": "homochiral", "partitions": 5}})
+    text = _coarse(33.0, 33.0, {"name": "twin", "twist": {"chirality": "homochiral", "partitions": 5}},
+                   {"name": "mat4", "material": {"variant": "mat4"}})
     p.write_text(text)
     lines = []
     res = run_study(load_study(str(p)), tmp_path / "out", workers=2, log=lines.append)
@@ -77,6 +78,8 @@ def test_variants_of_the_same_config_run_once(tmp_path):
     root = tmp_path / "out" / "mini"
     assert (root / "twin" / "curve.csv").read_text() == (root / "homochiral" / "curve.csv").read_text()
     assert json.loads((root / "twin" / "summary.json").read_text())["completed"]
+    # the paper's Mat-4 is the reference law under another name: copied too
+    assert res["mat4"]["status"] == "reused" and res["mat4"]["from"] == "mini/homochiral"
 
 
 @pytest.mark.slow

@@ -144,6 +144,25 @@ def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | Non
     return res
 
 
+#: material variants that name the same law as another (docs/model.md, "Material law")
+SAME_LAW = {"mat4": "reference"}
+
+
+def physics_key(doc: dict) -> str:
+    """What a variant computes: its resolved config's hash with the material variants that name
+    the same law made one (mat4 = reference), so that such variants run once in a study run and
+    the others copy their files."""
+    import dataclasses
+
+    from ..simulation import config_hash
+
+    cfg = resolve(config_from_dict(doc))
+    if cfg.material.variant in SAME_LAW:
+        cfg = dataclasses.replace(cfg, material=dataclasses.replace(cfg.material,
+                                                                    variant=SAME_LAW[cfg.material.variant]))
+    return config_hash(cfg)
+
+
 def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
     """A variant whose resolved config is that of another (already run, `primary` its result):
     its files are copied from src to dst on the client rather than computed again."""
@@ -240,10 +259,11 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
         futures, first, copies = {}, {}, {}
         for study, name, doc, folder in tasks:
             key = config_hash(resolve(config_from_dict(doc)))
-            if key in first:
-                copies.setdefault(key, []).append((study, name, folder))
+            group = physics_key(doc)
+            if group in first:
+                copies.setdefault(group, []).append((study, name, folder))
                 continue
-            first[key] = (study, name, folder)
+            first[group] = (study, name, folder)
             s = finished(folder, key)
             if s is not None:
                 record(study, name, {"status": "reused", "key": key, "wall_s": 0.0, "summary": s})
@@ -251,14 +271,14 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
             prior = pack(folder) if (folder / "checkpoint.npz").exists() else None
             fut = client.submit(execute_variant, doc, threads, variant_timeout, prior, fields,
                                 pure=False, retries=retries, key=f"tcpa-{study.name}-{name}-{time.time_ns()}")
-            futures[fut] = (study, name, folder, key)
+            futures[fut] = (study, name, folder, key, group)
             bar.submitted()
-        for key, (study, name, folder) in first.items():  # copies of reused variants
+        for group, (study, name, folder) in first.items():  # copies of reused variants
             if name in results[study.name]:
-                for s2, n2, f2 in copies.pop(key, []):
+                for s2, n2, f2 in copies.pop(group, []):
                     record(s2, n2, copy_variant(results[study.name][name], folder, f2, f"{study.name}/{name}"))
         for fut in as_completed(futures):
-            study, name, folder, key = futures[fut]
+            study, name, folder, key, group = futures[fut]
             try:
                 res = fut.result()
                 unpack(res.pop("files"), folder, replace=True)
@@ -267,7 +287,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
                 res = {"status": "failed", "key": key, "error": f"{type(exc).__name__}: {exc}",
                        "wall_s": math.nan}
             record(study, name, res, ran=True)
-            for s2, n2, f2 in copies.pop(key, []):
+            for s2, n2, f2 in copies.pop(group, []):
                 record(s2, n2, copy_variant(res, folder, f2, f"{study.name}/{name}"))
     finally:
         bar.close()

@@ -149,7 +149,10 @@ class HeatBalance:
 
     def power_in(self, T: float, t: float) -> float:
         """W, the electrical power at temperature T (°C) and time t (s)."""
-        v = self.value(t)
+        return self.power(T, self.value(t))
+
+    def power(self, T: float, v: float) -> float:
+        """W, the electrical power of the source's value v (A, V or W) at temperature T (°C)."""
         if self.source == "power":
             return v
         R = self.resistance(T)
@@ -196,7 +199,7 @@ class HeatBalance:
         Y = np.array(out_y)
         return np.array(out_t), Y[:, 0], Y[:, 1], Y[:, 2], Y[:, 3]
 
-    def steady(self, T_guess: float | None = None) -> float:
+    def steady(self) -> float:
         """°C: the steady temperature of the drive's on value (the root of the power balance)."""
         from scipy.optimize import brentq
 
@@ -225,13 +228,7 @@ class _Piece:
 
     def rhs(self, t, y):
         hb, T = self.hb, y[0]
-        if hb.source == "power":
-            P = self.v
-        else:
-            R = hb.resistance(T)
-            if R <= 0.0:
-                raise ConfigError("drive.beta", hb.beta, f"makes R(T) = {R:.3g} Ω at T = {T:.4g} °C: it must stay > 0")
-            P = self.v * self.v * R if hb.source == "current" else self.v * self.v / R
+        P = hb.power(T, self.v)
         conv, rad = hb.losses(T)
         return [(P - conv - rad) / hb.capacity, P, conv, rad]
 
@@ -293,12 +290,12 @@ class DriveResult:
 
 
 def _run_model(cfg: Config, progress: bool = False):
+    """The model's Result with its heating and cooling branches (loading.cycle), no files."""
     from .simulation import simulate
 
-    T_top = cfg.loading.T_end
     mech = cfg.replace(**{"loading.cycle": True, "output.xdmf": False, "output.plot": False,
                           "output.render": False})
-    return simulate(mech, keep_fields=False, progress=progress), T_top
+    return simulate(mech, keep_fields=False, progress=progress)
 
 
 def drive(cfg: Config, *, result=None, duration: float | None = None, progress: bool = False,
@@ -316,7 +313,7 @@ def drive(cfg: Config, *, result=None, duration: float | None = None, progress: 
 
     t0 = time.perf_counter()
     if result is None:
-        result, _ = _run_model(cfg, progress)
+        result = _run_model(cfg, progress)
     resp = MechanicalResponse.from_result(result)
     hb = HeatBalance.from_config(cfg)
     dur = duration if duration is not None else cfg.drive.duration
@@ -398,7 +395,7 @@ def sweep(cfg: Config, result=None, frequencies=None, cycles: int = 4) -> "objec
     import pandas as pd
 
     if result is None:
-        result, _ = _run_model(cfg)
+        result = _run_model(cfg)
     d = cfg.drive
     fs = np.geomspace(d.sweep_range[0], d.sweep_range[1], d.sweep_points) if frequencies is None else np.asarray(frequencies)
     rows = []
@@ -440,7 +437,7 @@ def run_drive(cfg: Config, out_dir: str | Path, with_sweep: bool = False, progre
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    result, _ = _run_model(cfg, progress)
+    result = _run_model(cfg, progress)
     res = drive(cfg, result=result, warn=warn)
     write_atomic(out / "drive.csv", res.table.to_csv(index=False, float_format="%.10g"))
     summary = dict(res.summary)

@@ -49,7 +49,7 @@ def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, sche
     from ..results.progress import StudyProgress
     from ..studies import connect_cluster
     from .report import map_table, write_map_outputs
-    from .run import DesignCache, evaluate_designs
+    from .run import DesignCache, design_keys, evaluate_designs
 
     t0 = time.perf_counter()
     designs = spec.designs()
@@ -62,8 +62,9 @@ def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, sche
         root.mkdir(parents=True, exist_ok=True)
         write_atomic(root / "map.toml", spec.text)
         cache = DesignCache(root / "designs.jsonl")
+        keys = design_keys(spec, designs)
         bar(f"tcpa map {spec.name}: {len(designs)} designs ({len(designs) - len(possible)} impossible, "
-            f"{sum(1 for d in possible if _cached(spec, d, cache))} cached) on "
+            f"{sum(1 for k in keys.values() if k in cache.entries)} cached) on "
             f"{len(client.scheduler_info()['workers'])} workers")
         bar.begin(len(possible))
         bar.submitted(len(possible))
@@ -75,7 +76,7 @@ def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, sche
             if res["status"] == "failed":
                 bar(f"  design {d.index} {d.values}: failed — {res.get('error', '')}")
 
-        results = evaluate_designs(spec, designs, cache, client, threads, on_result, retries)
+        results = evaluate_designs(spec, designs, cache, client, threads, on_result, retries, keys)
     finally:
         bar.close()
         client.close()
@@ -85,12 +86,6 @@ def run_map(spec: MapSpec, out_dir: str | Path, workers: int | None = None, sche
     write_map_outputs(spec, designs, results, root, wall)
     bar(f"tcpa map {spec.name}: done in {wall:.1f} s; {root}/map.csv, report.md, heat maps, Pareto fronts")
     return MapResult(spec.name, map_table(spec, designs, results), root, wall)
-
-
-def _cached(spec: MapSpec, d: Design, cache) -> bool:
-    from .run import design_key
-
-    return design_key(d.doc, spec.measures, spec.temperatures) in cache.entries
 
 
 def design_map(name_or_file: str, out_dir: str | Path = "maps", *, workers: int | None = None,

@@ -23,7 +23,7 @@ from ..config import config_from_dict, resolve
 from .measures import evaluate_design
 from .spec import Design, MapSpec
 
-__all__ = ["DesignCache", "design_key", "evaluate_designs"]
+__all__ = ["DesignCache", "design_key", "design_keys", "evaluate_designs"]
 
 
 def design_key(doc: dict, measures, temperatures) -> str:
@@ -34,6 +34,11 @@ def design_key(doc: dict, measures, temperatures) -> str:
     h = hashlib.sha256(config_hash(resolve(config_from_dict(doc))).encode())
     h.update(json.dumps([sorted(measures), sorted(temperatures)]).encode())
     return h.hexdigest()[:20]
+
+
+def design_keys(spec: MapSpec, designs: list[Design]) -> dict[int, str]:
+    """Each possible design's key (design_key), by index."""
+    return {d.index: design_key(d.doc, spec.measures, spec.temperatures) for d in designs if d.doc is not None}
 
 
 class DesignCache:
@@ -64,10 +69,10 @@ class DesignCache:
 
 def evaluate_designs(spec: MapSpec, designs: list[Design], cache: DesignCache, client, threads: int,
                      on_result: Callable[[Design, dict, bool], None] | None = None,
-                     retries: int = 1) -> dict[int, dict]:
+                     retries: int = 1, keys: dict[int, str] | None = None) -> dict[int, dict]:
     """Each design's result by index: impossible ones reported, cached ones reused, the rest run
     on the client's cluster (the same resolved design run once). on_result(design, result, ran)
-    is called as each comes in."""
+    is called as each comes in; keys: the designs' keys if already computed (design_keys)."""
     from distributed import as_completed
 
     results: dict[int, dict] = {}
@@ -79,11 +84,12 @@ def evaluate_designs(spec: MapSpec, designs: list[Design], cache: DesignCache, c
         if on_result is not None:
             on_result(d, res, ran)
 
+    keys = design_keys(spec, designs) if keys is None else keys
     for d in designs:
         if d.doc is None:
             deliver(d, {"status": "impossible", "measures": {}, "wall_s": 0.0, "error": d.error}, False)
             continue
-        key = design_key(d.doc, spec.measures, spec.temperatures)
+        key = keys[d.index]
         if key in cache.entries:
             deliver(d, {**cache.entries[key], "status": "cached"}, False)
             continue

@@ -36,7 +36,7 @@ import numpy as np
 from ..config import ConfigError, config_from_dict
 from .spec import Design, MapSpec, _axis, apply_values
 
-__all__ = ["OptimizeSpec", "maximise", "optimize_spec", "run_optimize"]
+__all__ = ["OptimizeSpec", "maximise", "run_optimize"]
 
 _KEYS = ("objective", "variables", "constraints", "fixed", "turns", "end", "maxiter", "popsize", "seed")
 
@@ -158,10 +158,6 @@ class OptimizeSpec:
         pts = [p for p in itertools.product(*(names[v].values for v in self.variables))
                if all(lo <= x <= hi for x, (lo, hi) in zip(p, self.bounds))]
         return np.array(pts, dtype=float).reshape(-1, len(self.variables))
-
-
-def optimize_spec(spec: MapSpec) -> OptimizeSpec:
-    return OptimizeSpec(spec)
 
 
 def run_optimize(spec: MapSpec, out_dir: str | Path, workers: int | None = None, scheduler: str | None = None,

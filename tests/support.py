@@ -39,3 +39,11 @@ def coarse_toml(extra: str = "", **loading) -> str:
 
     doc = {**COARSE_COIL, "loading": loading}
     return tomli_w.dumps(doc) + ("\n" + extra if extra else "")
+
+
+def directional_differences(problem, structure, state, v, h: float):
+    """Central differences along the reduced direction v (step h) of a problem's residual and
+    energy at state: (d residual, d energy), to compare with the tangent and the residual."""
+    plus = problem.evaluate(structure.update(state, v, h), False)
+    minus = problem.evaluate(structure.update(state, v, -h), False)
+    return (plus.residual - minus.residual) / (2 * h), (plus.energy - minus.energy) / (2 * h)

@@ -7,6 +7,7 @@ import pytest
 
 import tcpa
 from tcpa.fem.model import build_model
+from tests.support import directional_differences
 
 # the paper's parametric coil (D 3.36, d 1 mm) with a small pitch: its turns are near each other
 CLOSE = {"model.kind": "periodic", "output.xdmf": False, "geometry.coil_diameter": 3.36,
@@ -66,9 +67,8 @@ def test_the_image_contacts_tangent_is_the_residuals_derivative(torque_free):
             v[dofs] = rng.normal(size=len(dofs))
         v[st.rp:] = rng.normal(size=st.n_dofs - st.rp)
         v[st.held] = 0.0
-        fd = (p.evaluate(st.update(s, v, h), False).residual - p.evaluate(st.update(s, v, -h), False).residual) / (2 * h)
+        fd, dE = directional_differences(p, st, s, v, h)
         assert np.linalg.norm(fd - K @ v) < 1e-5 * np.linalg.norm(fd)
-        dE = (p.evaluate(st.update(s, v, h), False).energy - p.evaluate(st.update(s, v, -h), False).energy) / (2 * h)
         assert dE == pytest.approx(float(ev.residual @ v), rel=1e-6)
 
 

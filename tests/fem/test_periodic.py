@@ -8,6 +8,7 @@ import pytest
 import tcpa
 from tcpa.fem.cells import PeriodicModel
 from tcpa.fem.model import build_model
+from tests.support import directional_differences
 
 CELL = {"model.kind": "periodic", "contact.enabled": False, "output.xdmf": False,
         "loading.T_end": 63.0, "loading.temperature_step": 20.0, "loading.load_increments": 1}
@@ -44,14 +45,12 @@ def test_constraint_holds_and_tangent_is_the_residuals_derivative(cell):
     for _ in range(3):
         v = rng.normal(size=st.n_dofs)
         v[st.held] = 0.0
-        h = 1e-6
-        fd = (p.evaluate(st.update(s, v, h), False).residual - p.evaluate(st.update(s, v, -h), False).residual) / (2 * h)
+        fd, _ = directional_differences(p, st, s, v, 1e-6)
         assert np.linalg.norm(fd - K @ v) < 1e-6 * np.linalg.norm(fd)
     # the energy's derivative along v is the residual's projection (a conservative problem)
     v = rng.normal(size=st.n_dofs)
     v[st.held] = 0.0
-    h = 1e-6
-    dE = (p.evaluate(st.update(s, v, h), False).energy - p.evaluate(st.update(s, v, -h), False).energy) / (2 * h)
+    _, dE = directional_differences(p, st, s, v, 1e-6)
     assert dE == pytest.approx(float(ev.residual @ v), rel=1e-6)
 
 
@@ -101,8 +100,7 @@ def test_the_rotation_unknowns_tangent_is_the_residuals_derivative(changes):
     for _ in range(3):
         v = rng.normal(size=st.n_dofs)
         v[st.held] = 0.0
-        h = 1e-6
-        fd = (p.evaluate(st.update(s, v, h), False).residual - p.evaluate(st.update(s, v, -h), False).residual) / (2 * h)
+        fd, _ = directional_differences(p, st, s, v, 1e-6)
         assert np.linalg.norm(fd - K @ v) < 1e-6 * np.linalg.norm(fd)
     # the constraint holds: the back face is the front face turned by Q and the extra rotation
     c, sn = np.cos(st.fraction * s.psi[2]), np.sin(st.fraction * s.psi[2])

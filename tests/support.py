@@ -47,3 +47,19 @@ def directional_differences(problem, structure, state, v, h: float):
     plus = problem.evaluate(structure.update(state, v, h), False)
     minus = problem.evaluate(structure.update(state, v, -h), False)
     return (plus.residual - minus.residual) / (2 * h), (plus.energy - minus.energy) / (2 * h)
+
+
+def assert_map_equals_local(map_file, folder, local_dir) -> None:
+    """Run the map file locally (one worker) into local_dir and assert that folder's map.csv (a
+    map run elsewhere) has the same rows in every column before the wall time."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    r = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(map_file), "-o", str(local_dir),
+                        "--workers", "1"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    a = (Path(folder) / "map.csv").read_text().splitlines()
+    b = (Path(local_dir) / Path(folder).name / "map.csv").read_text().splitlines()
+    k = a[0].split(",").index("wall_s")
+    assert [x.split(",")[:k] for x in a] == [x.split(",")[:k] for x in b]

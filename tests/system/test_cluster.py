@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from tests.support import COARSE_COIL
+from tests.support import COARSE_COIL, assert_map_equals_local
 
 pytestmark = pytest.mark.slow
 
@@ -206,13 +206,5 @@ def test_a_map_on_workers_without_the_clients_disk_survives_a_killed_worker(tmp_
         cluster.close()
     lines = [json.loads(x) for x in cache.read_text().splitlines()]
     assert len(lines) == 9 and all(e["status"] == "done" for e in lines)  # each design once
-    local = tmp_path / "local"
-    r = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(path), "-o", str(local), "--workers", "1"],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    for name in ("map.csv",):
-        a = (out / "mini-map" / name).read_text().splitlines()
-        b = (local / "mini-map" / name).read_text().splitlines()
-        drop = a[0].split(",").index("wall_s")
-        assert [x.split(",")[:drop] for x in a] == [x.split(",")[:drop] for x in b], name
+    assert_map_equals_local(path, out / "mini-map", tmp_path / "local")
     assert (out / "mini-map" / "report.md").exists()

@@ -14,10 +14,14 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from tests.support import COARSE_COIL
+from tests.support import COARSE_COIL, assert_map_equals_local
 from tcpa.cli import main
 
 pytest.importorskip("dask_jobqueue")
+
+SMALL_MAP = ('[map]\nname = "{}"\nmeasures = ["stroke_percent", "stiffness"]\n'
+             '[base]\nloading = {{ load = 0.1, T_end = 43.0, temperature_step = 10.0 }}\n'
+             '[axes]\n"twist.surface_angle" = [20.0, 40.0]\nspring_index = [3.5, 4.5]\n')
 
 SBATCH = """#!/bin/bash
 # stand-in for SLURM's sbatch: the job script runs now, in a process group of its own
@@ -71,19 +75,11 @@ def test_a_study_and_a_map_run_as_slurm_jobs_equal_local_runs(tmp_path):
         assert (tmp_path / "q/queued" / v / "curve.csv").read_text() == \
             (tmp_path / "l/queued" / v / "curve.csv").read_text()
     m = tmp_path / "m.toml"
-    m.write_text('[map]\nname = "qmap"\nmeasures = ["stroke_percent", "stiffness"]\n'
-                 '[base]\nloading = { load = 0.1, T_end = 43.0, temperature_step = 10.0 }\n'
-                 '[axes]\n"twist.surface_angle" = [20.0, 40.0]\nspring_index = [3.5, 4.5]\n')
+    m.write_text(SMALL_MAP.format("qmap"))
     r = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(m), "-o", str(tmp_path / "qm"), *queue],
                        capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-3000:]
-    local = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(m), "-o", str(tmp_path / "lm"),
-                            "--workers", "1"], capture_output=True, text=True, timeout=600)
-    assert local.returncode == 0, local.stderr[-3000:]
-    a = (tmp_path / "qm/qmap/map.csv").read_text().splitlines()
-    b = (tmp_path / "lm/qmap/map.csv").read_text().splitlines()
-    k = a[0].split(",").index("wall_s")
-    assert [x.split(",")[:k] for x in a] == [x.split(",")[:k] for x in b]
+    assert_map_equals_local(m, tmp_path / "qm/qmap", tmp_path / "lm")
 
 
 @pytest.mark.parametrize("args, env_change, expect", [
@@ -130,19 +126,11 @@ def test_a_map_runs_on_a_real_single_node_slurm(tmp_path):
             pytest.fail("TCPA_REQUIRE_SLURM=1 but no SLURM node answers sinfo (see .ci/slurm-up)")
         pytest.skip("no SLURM here (sinfo does not answer with an idle node)")
     m = tmp_path / "m.toml"
-    m.write_text('[map]\nname = "slurm-map"\nmeasures = ["stroke_percent", "stiffness"]\n'
-                 '[base]\nloading = { load = 0.1, T_end = 43.0, temperature_step = 10.0 }\n'
-                 '[axes]\n"twist.surface_angle" = [20.0, 40.0]\nspring_index = [3.5, 4.5]\n')
+    m.write_text(SMALL_MAP.format("slurm-map"))
     r = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(m), "-o", str(tmp_path / "s"),
                         "--cluster", "slurm", "--cores", "1", "--memory", "2GB", "--walltime", "00:10:00",
                         "--jobs", "2", "--connect-timeout", "180"],
                        capture_output=True, text=True, timeout=900, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     assert list(tmp_path.glob("slurm-*.out")), "no SLURM job ran"  # the jobs' own output files
-    local = subprocess.run([sys.executable, "-m", "tcpa.cli", "map", str(m), "-o", str(tmp_path / "l"),
-                            "--workers", "1"], capture_output=True, text=True, timeout=600)
-    assert local.returncode == 0, local.stderr[-3000:]
-    a = (tmp_path / "s/slurm-map/map.csv").read_text().splitlines()
-    b = (tmp_path / "l/slurm-map/map.csv").read_text().splitlines()
-    k = a[0].split(",").index("wall_s")
-    assert [x.split(",")[:k] for x in a] == [x.split(",")[:k] for x in b]
+    assert_map_equals_local(m, tmp_path / "s/slurm-map", tmp_path / "l")

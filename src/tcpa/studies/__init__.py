@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import re
 import shutil
 import sys
@@ -148,15 +147,14 @@ def run_variant(doc: dict, out_dir: str, threads: int = 0, budget_s: float | Non
 SAME_LAW = {"mat4": "reference"}
 
 
-def physics_key(doc: dict) -> str:
-    """What a variant computes: its resolved config's hash with the material variants that name
-    the same law made one (mat4 = reference), so that such variants run once in a study run and
-    the others copy their files."""
+def physics_key(cfg) -> str:
+    """What a variant computes: its resolved config's (cfg) hash with the material variants that
+    name the same law made one (mat4 = reference), so that such variants run once in a study run
+    and the others copy their files."""
     import dataclasses
 
     from ..simulation import config_hash
 
-    cfg = resolve(config_from_dict(doc))
     if cfg.material.variant in SAME_LAW:
         cfg = dataclasses.replace(cfg, material=dataclasses.replace(cfg.material,
                                                                     variant=SAME_LAW[cfg.material.variant]))
@@ -258,8 +256,8 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
         # files of its interrupted run if there is one.
         futures, first, copies = {}, {}, {}
         for study, name, doc, folder in tasks:
-            key = config_hash(resolve(config_from_dict(doc)))
-            group = physics_key(doc)
+            resolved = resolve(config_from_dict(doc))
+            key, group = config_hash(resolved), physics_key(resolved)
             if group in first:
                 copies.setdefault(group, []).append((study, name, folder))
                 continue

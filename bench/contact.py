@@ -20,6 +20,7 @@ import numpy as np
 
 from tcpa.config import config_from_dict
 from tcpa.fem.model import build_contact, build_model
+from tcpa.solve.newton import Timings
 from tcpa.solve.stepping import run_steps
 from tcpa.verification import coil_compression, hertz_parallel_fibers
 
@@ -51,7 +52,8 @@ def _run(doc: dict, echo: bool = False):
     model = build_model(cfg)
     st = model.structure
     probe = st.contact or build_contact(cfg, model.mesh, model.centerline)
-    out = []
+    out, steps = [], []
+    timings = Timings()
 
     class Probe:
         def on_increment(self, inc):
@@ -63,30 +65,52 @@ def _run(doc: dict, echo: bool = False):
         g = cr.gap[np.isfinite(cr.gap)]
         out.append((inc.step, inc.temperature, model.length_of(s), g.min() if len(g) else math.nan,
                     probe.total_force(cr) if st.contact else 0.0))
+        steps.append((inc.temperature, inc.status.iterations, inc.status.factorizations))
         if echo and inc.step == 2:  # as it goes: a long closing run can be stopped at any time
             step, T, L, gmin, F = out[-1]
             print(f"  T {T:7.2f} °C  L {L:.4f} mm  min gap {gmin:+.5f} mm  contact force {F:.4f} N  "
                   f"[{time.perf_counter() - t0:.0f} s]", flush=True)
 
     try:
-        run_steps(model, [Probe()])
+        run_steps(model, [Probe()], timings=timings)
         ok = True
     except Exception as exc:  # noqa: BLE001 - report how far it got
         print(f"  stopped: {exc}")
         ok = False
-    return time.perf_counter() - t0, out, st.n_dofs, ok
+    return time.perf_counter() - t0, out, st.n_dofs, ok, timings, steps
 
 
 def cost(args) -> None:
+    """Wall time, Newton iterations and factorisations of one coil with and without contact;
+    then, for the increments whose end state carries contact force, the iterations of the Newton
+    attempt that converged it against those of the run without contact at the same temperature
+    (the totals count every attempt, failed ones before a cut-back included)."""
     base = {} if args.case == "validation" else PARAMETRIC
     doc = {**base, "mesh": {"per_turn": args.per_turn}}
+    runs = {}
     for enabled in (False, True):
-        wall, rows, dof, ok = _run({**doc, "contact": {"enabled": enabled}})
+        wall, rows, dof, ok, tm, steps = runs[enabled] = _run({**doc, "contact": {"enabled": enabled}})
         first = next((T for step, T, L, g, F in rows if step == 2 and g < 0), None)
         print(f"{args.case}, contact {'on ' if enabled else 'off'}: {dof} DOF, wall {wall:.1f} s, "
-              f"{'completed' if ok else 'incomplete'}, L at the end {rows[-1][2]:.4f} mm, "
+              f"{'completed' if ok else 'incomplete'}, {tm.iterations} Newton iterations, "
+              f"{tm.factorizations} factorisations, L at the end {rows[-1][2]:.4f} mm, "
               f"min gap {rows[-1][3]:+.4f} mm, first penetration at "
-              f"{'never' if first is None else f'{first:g} °C'}")
+              f"{'never' if first is None else f'{first:g} °C'}", flush=True)
+    print(f"contact adds {100 * (runs[True][0] / runs[False][0] - 1):+.0f} % to the wall time")
+    off = {round(T, 6): i for T, i, f in runs[False][5]}
+    rows = [(T, i, f, off.get(round(T, 6))) for (T, i, f), r in zip(runs[True][5], runs[True][1]) if r[4] > 0]
+    if not rows:
+        print("no increment carries contact force")
+        return
+    both = [(i, o) for T, i, f, o in rows if o is not None]
+    print(f"{len(rows)} increments end with contact force: {sum(i for T, i, f, o in rows)} Newton "
+          f"iterations in their converged attempts ({sum(i for T, i, f, o in rows) / len(rows):.1f} "
+          f"each); at the {len(both)} temperatures the run without contact also reached, "
+          f"{sum(i for i, o in both)} against its {sum(o for i, o in both)} "
+          f"({sum(i for i, o in both) / max(1, sum(o for i, o in both)):.2f}×)")
+    print("T (°C) | iterations with contact | factorisations | iterations without contact")
+    for T, i, f, o in rows:
+        print(f"{T:7.2f} | {i:3d} | {f:3d} | {'-' if o is None else o}")
 
 
 def closing(args) -> None:
@@ -94,7 +118,7 @@ def closing(args) -> None:
     doc = {**PARAMETRIC, "geometry": {**PARAMETRIC["geometry"], "pitch": args.pitch},
            "material": {"thermal_strain": args.convention}, "mesh": {"per_turn": args.per_turn}}
     print(f"parametric coil p = {args.pitch} mm, {args.convention}:", flush=True)
-    wall, rows, dof, ok = _run(doc, echo=True)
+    wall, rows, dof, ok = _run(doc, echo=True)[:4]
     print(f"{dof} DOF, wall {wall:.1f} s")
     closed = [T for step, T, L, g, F in rows if step == 2 and F > 0]
     print(f"closes: {'no' if not closed else f'yes, first contact force at {closed[0]:g} °C'}")

@@ -79,3 +79,14 @@ def test_a_stalled_residual_below_the_force_level_is_accepted_only_when_asked():
     _, status = newton(p, ToyState(np.array([0.4])), strict, LinearSolver("superlu"), Timings(),
                        accept_stagnation=True)
     assert not status.converged  # 1e-6 > 1e-7 × 1: not negligible, the increment fails
+
+
+def test_the_factorised_tangent_is_kept_only_while_no_constraint_is_active():
+    # modified Newton (refactor_ratio) reuses the tangent while the residual falls fast; while a
+    # gap is below the problem's active_gap (contact carrying force) every iteration takes a
+    # fresh one: an old tangent misses the points that came into contact since
+    kept = _newton(Gapped(np.array([0.5])), [0.0], refactor_ratio=0.3)[1]
+    fresh = _newton(Gapped(np.array([0.5]), active_gap=2.0), [0.0], refactor_ratio=0.3)[1]
+    assert kept.converged and fresh.converged
+    assert kept.factorizations < kept.iterations
+    assert fresh.factorizations == fresh.iterations

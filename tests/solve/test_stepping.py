@@ -68,3 +68,36 @@ def test_the_predictor_extrapolates_the_path():
     assert it.n[2:] == [0] * (len(it.n) - 2)
     assert it.n[1] > 0
     assert np.isclose(log.seen[-1][2], 33.0)
+
+
+class Touching(ToyModel):
+    """The toy as if its surfaces touched, with a predictor that overshoots the path tenfold."""
+
+    def touching(self, state) -> bool:
+        return True
+
+    def extrapolate(self, state, previous, factor):
+        return super().extrapolate(state, previous, 10.0 * factor)
+
+
+def test_once_surfaces_touch_the_guess_is_taken_only_where_it_lowers_the_energy():
+    # exact predictor while touching: its energy (the minimum) is below the last state's, Newton
+    # starts there and needs no iteration
+    exact = ToyModel(toy_config(line_search=True))
+    exact.touching = lambda state: True
+    starts = []
+
+    class Iterations:
+        def on_increment(self, inc):
+            starts.append(inc.status.iterations)
+
+    exact.config = exact.config.replace(**{"loading.temperature_step": 1.0})
+    run_steps(exact, [Iterations()], solver=LinearSolver("superlu"))
+    assert starts[2:] == [0] * (len(starts) - 2)
+    # the tenfold overshoot lies far up the energy: Newton starts from the last state instead
+    # (plain Newton from the overshoot, 9 °C off, would diverge and cost a cut-back)
+    model = Touching(toy_config())
+    model.config = model.config.replace(**{"loading.temperature_step": 1.0})
+    log = Log()
+    run_steps(model, [log], solver=LinearSolver("superlu"))
+    assert [v for s, v, _, _ in log.seen if s == 2] == [24.0 + k for k in range(10)]

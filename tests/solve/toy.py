@@ -33,6 +33,7 @@ class ToyEvaluation:
 class ToyProblem:
     target: np.ndarray
     max_penetration: float = np.inf
+    active_gap: float = -np.inf
     evaluations: list = field(default_factory=list)
 
     def evaluate(self, state: ToyState, want_tangent: bool) -> ToyEvaluation:

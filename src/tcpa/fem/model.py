@@ -49,6 +49,12 @@ class Equilibrium:
         contact = self.structure.contact
         return contact.step_limit if contact is not None else np.inf
 
+    @property
+    def active_gap(self) -> float:
+        """mm: contact points carry force below this gap (the law's smoothing δ; -inf: no contact)."""
+        contact = self.structure.contact
+        return contact.smoothing if contact is not None else -np.inf
+
     def evaluate(self, state: State, want_tangent: bool) -> Assembled:
         return self.structure.assemble(state, self.C, self.Eth, self.ref_force, want_tangent)
 

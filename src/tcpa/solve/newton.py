@@ -46,7 +46,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     <= utol (mm; rad for the reference rotation). With opts.refactor_ratio > 0 the factorised
     tangent is kept while every iteration reduces the residual by at least that ratio
     (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
-    assembled and factorised anew.
+    assembled and factorised anew, and so it is while the problem's constraints are active
+    (a gap below problem.active_gap).
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
@@ -114,7 +115,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         # converged: residual and correction both small, or the residual a thousand times
         # below its tolerance (then the next correction would be negligible)
         converged = rn_t <= 1e-3 * tol or (rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol)
-        keep = opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
+        # modified Newton: not while contact carries force (an old tangent misses the points
+        # that have come into contact since, and the iterations then wander)
+        keep = (opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
+                and not ev_t.gap < problem.active_gap)
         data = None
         if not converged and not keep:
             ev_t = problem.evaluate(trial, True)

@@ -31,6 +31,10 @@ class Problem(Protocol):
     def max_penetration(self) -> float:
         """Length a Newton step may push a unilateral constraint past zero gap (+inf: no limit)."""
 
+    @property
+    def active_gap(self) -> float:
+        """Length: a unilateral constraint carries force where its gap is below it (-inf: none)."""
+
     def evaluate(self, state: Any, want_tangent: bool) -> Evaluation:
         """Residual, energy, gap and (if asked) tangent data at state."""
 

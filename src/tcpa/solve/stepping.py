@@ -109,14 +109,16 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                 if deadline is not None and time.monotonic() > deadline:
                     raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
                                       NewtonStatus(False, 0, message="the run's time budget is spent"))
-                if previous is not None and not model.touching(state):
-                    # linear extrapolation of the path as the first guess; not once surfaces
-                    # touch (the path then bends where contact points open and close), nor if
-                    # the guess would push them through each other
+                if previous is not None:
+                    # linear extrapolation of the path as the first guess, unless it would push
+                    # surfaces through each other; once they touch (the path bends where contact
+                    # points open and close), only where it lowers the potential energy below the
+                    # last state's (the problem is conservative)
                     guess = model.extrapolate(state, previous[1], dx / (x - previous[0]))
                     if shift is not None:
                         guess = model.hold(guess, shift)
-                    if not model.penetrates(guess):
+                    if (not model.penetrates(guess) if not model.touching(state) else
+                            problem.evaluate(guess, False).energy < problem.evaluate(held, False).energy):
                         new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
                     new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)

@@ -94,16 +94,18 @@ def test_penalty_law_is_c1_and_its_energy_integrates():
     assert penalty_law(2 * d, eps, d)[0] == 0.0
 
 
-def _assembled(c, x, F, want_tangent=True):
-    """(energy, global force, global tangent or None) of the contact at nodal positions x."""
+def _assembled(c, x, F, M=None, want_tangent=True):
+    """(energy, global force, global tangent or None) of the contact at nodal positions x; F: the
+    slave faces, M: the master faces (default F)."""
+    M = F if M is None else M
     r = c.evaluate(x, want_tangent)
     f = np.zeros(x.size)
     K = np.zeros((x.size, x.size)) if want_tangent else None
     for k in range(len(r.sf)):
-        dofs = (3 * np.concatenate([F[r.sf[k]], F[r.mf[k]]])[:, None] + np.arange(3)).ravel()
+        dofs = (3 * np.concatenate([F[r.sf[k]], M[r.mf[k]]])[:, None] + np.arange(3)).ravel()
         np.add.at(f, dofs, r.fe[k])
         if want_tangent:
-            K[np.ix_(dofs, dofs)] += r.Ke[k]
+            np.add.at(K, np.ix_(dofs, dofs), r.Ke[k])  # a cap face's padding repeats a node
     return r.energy, f, K
 
 
@@ -235,3 +237,60 @@ def test_face_shape_functions_are_the_element_types_of_the_vandermonde_construct
         assert np.abs(N - N_ref[q]).max() < 1e-13
         assert np.abs(d - dN_ref[q]).max() < 1e-13
         assert np.abs(dd - ddN_ref[q][:, [0, 0, 1], [0, 1, 1]]).max() < 1e-13
+
+
+def _t_junction(pen, radius=0.5, length=1.0, around=8):
+    """Fiber A along z (its top cap at z = length) and fiber B along y above it, B's surface
+    pen mm below A's cap plane: A's end pressed into B's side."""
+    from tcpa.fem.contact.surface import end_caps
+
+    m = swept_mesh(Straight(length), radius, 2, 0.0, around, 1, 1)
+    n1 = len(m.nodes)
+    b = m.nodes[:, [0, 2, 1]] - [0.0, 0.5 * length, 0.0]  # axis along y, centred on A's
+    b[:, 2] += length + radius - pen
+    nodes = np.vstack([m.nodes, b])
+    blocks = [ElementBlock(bl.kind, bl.connectivity + k * n1, bl.annulus, bl.core)
+              for k in (0, 1) for bl in m.blocks]
+    ends = np.concatenate([m.node_groups["top"], m.node_groups["bottom"]])
+    ends = np.concatenate([ends, ends + n1])
+    arc, body = np.concatenate([m.node_param] * 2), np.repeat([0, 1], n1)
+    surf = outer_surface(nodes, blocks, ends, arc, body)
+    caps = end_caps(nodes, blocks, ends, arc, surf.faces.shape[1], body)
+    return nodes, surf, caps, n1
+
+
+def test_an_end_cap_pressed_into_a_fiber_is_pushed_back_and_its_tangent_is_consistent():
+    pen = 0.02
+    nodes, surf, caps, n1 = _t_junction(pen)
+    assert caps.weight.sum() == pytest.approx(4 * math.pi * 0.25, rel=2e-3)  # four caps, π r² each
+    c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-4, caps=caps)
+    r = c.evaluate(nodes, False)
+    n_surface = surf.weight.size
+    cap_gap = r.gap[n_surface:]
+    # A's top cap points under B's lowest line penetrate by about pen (less off B's axis, where
+    # B's surface rises as x² / 2r)
+    assert -1.05 * pen < np.nanmin(cap_gap) < -0.8 * pen
+    on_cap = r.point >= n_surface
+    assert on_cap.any()
+    F = c.slave_faces
+    f = np.zeros(nodes.shape)
+    for k in np.flatnonzero(on_cap):
+        np.add.at(f, np.concatenate([F[r.sf[k]], surf.faces[r.mf[k]]]), r.fe[k].reshape(-1, 3))
+    # the energy's gradient: its descent pushes A down and B up, with no net force
+    assert f[:n1, 2].sum() > 0 > f[n1:, 2].sum()
+    assert np.abs(f.sum(axis=0)).max() < 1e-9 * np.abs(f).sum()
+    # the forces and tangent, caps included, against finite differences
+    rng = np.random.default_rng(3)
+    x = nodes + 1e-3 * rng.normal(size=nodes.shape)
+    E0, f0, K0 = _assembled(c, x, F, surf.faces)
+    d = rng.normal(size=x.shape)
+    h = 1e-6
+    Ep, fp, _ = _assembled(c, x + h * d, F, surf.faces)
+    Em, fm, _ = _assembled(c, x - h * d, F, surf.faces)
+    assert (Ep - Em) / (2 * h) == pytest.approx(f0 @ d.ravel(), rel=1e-6)
+    fd = (fp - fm) / (2 * h)
+    assert np.linalg.norm(K0 @ d.ravel() - fd) < 1e-6 * np.linalg.norm(fd)
+    # without the caps nothing keeps A's end out of B's middle: no point of A's surface is under B
+    plain = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-4).evaluate(nodes, False)
+    on_a = surf.faces[c.pt_face[:n_surface], 0] < n1
+    assert np.nanmin(np.where(on_a, plain.gap, np.inf)) > 0

@@ -244,14 +244,15 @@ class Structure:
 
     def _ensure_contact_pattern(self, pairs: np.ndarray) -> None:
         """Grow the pattern so that it couples every (slave face, master face) pair given."""
-        nf = len(self.contact.surface.faces)
+        F = self.contact.surface.faces
+        nf = len(F)
         keys = pairs[:, 0] * nf + pairs[:, 1]
         new = np.setdiff1d(keys, self._contact_keys)
         if len(new) == 0:
             return
         self._contact_keys = np.union1d(self._contact_keys, new)
-        F = self.contact.surface.faces
-        self._contact_conn = np.hstack([F[self._contact_keys // nf], F[self._contact_keys % nf]])
+        self._contact_conn = np.hstack([self.contact.slave_faces[self._contact_keys // nf],
+                                        F[self._contact_keys % nf]])
         self._build_pattern(self._status, self.free_nodes)
         self.pos = [free_pair_positions(b.conn, self.dof_map, self.indptr, self.indices)
                     for b in self.blocks]
@@ -338,8 +339,8 @@ class Structure:
                 pos, Kc = self._contact_pos[rows], cr.Ke
             else:
                 pos, Kc = np.zeros((1, 1, 1), dtype=np.int32), np.zeros((1, 1, 1))
-            scatter(np.hstack([F[cr.sf], F[cr.mf]]), cr.fe, Kc, want_tangent, self.dof_map, pos, T,
-                    self.rp, self.indptr, self.rp_row_pos, data, r, r_slave)
+            scatter(np.hstack([self.contact.slave_faces[cr.sf], F[cr.mf]]), cr.fe, Kc, want_tangent,
+                    self.dof_map, pos, T, self.rp, self.indptr, self.rp_row_pos, data, r, r_slave)
             energy += cr.energy
         r[self.rp: self.rp + 3] -= ref_force
         energy -= float(ref_force @ state.u_ref)

@@ -97,7 +97,7 @@ def image_contact(cfg: Config, mesh, centerline):
     cover twice the largest face extent plus the search distance."""
     from .contact.images import ImageContact, image_copies
 
-    base = build_contact(cfg, mesh, centerline)
+    base = build_contact(cfg, mesh, centerline, caps=False)
     X = mesh.nodes[base.surface.faces]
     extent = float(np.linalg.norm(X - X.mean(axis=1)[:, None, :], axis=2).max())
     g = cfg.geometry

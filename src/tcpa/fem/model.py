@@ -20,6 +20,7 @@ from ..mesh import FiberMesh, swept_mesh, tet_mesh
 from ..orientation import Frames, material_frames, rotate_stiffness, rotate_strain, stress_rotation
 from .assembly import Assembled, QuadratureBlock, State, Structure, quadrature_block
 from .contact import Contact, outer_surface
+from .contact.surface import end_caps
 
 __all__ = ["CoilModel", "Equilibrium", "FiberModel", "SolidModel", "build_contact",
            "build_model", "green_thermal_strain"]
@@ -404,11 +405,15 @@ def _quadrature(cfg: Config, centerline, mesh: FiberMesh):
     return blocks, frames, cores
 
 
-def build_contact(cfg: Config, mesh, centerline) -> Contact:
-    """The coil's self-contact (docs/model.md, "Contact between turns") with the config's penalty, exclusion and search rules."""
+def build_contact(cfg: Config, mesh, centerline, caps: bool = True) -> Contact:
+    """The coil's self-contact (docs/model.md, "Contact between turns") with the config's penalty,
+    exclusion and search rules; caps: with the end caps' slave points (not for the periodic
+    cell, whose end faces are its seams)."""
     c, d = cfg.contact, cfg.geometry.fiber_diameter
     ends = np.concatenate([mesh.node_groups["top"], mesh.node_groups["bottom"]])
-    surface = outer_surface(mesh.nodes, mesh.blocks, ends, mesh.node_param * centerline.speed)
+    arc = mesh.node_param * centerline.speed
+    surface = outer_surface(mesh.nodes, mesh.blocks, ends, arc)
+    cap_points = end_caps(mesh.nodes, mesh.blocks, ends, arc, surface.faces.shape[1]) if caps else None
     penalty = c.penalty
     if penalty is None:
         S = fiber_material(cfg).compliance(cfg.loading.T0)
@@ -417,7 +422,8 @@ def build_contact(cfg: Config, mesh, centerline) -> Contact:
         penalty = c.penalty_factor * e_min / h
     return Contact(surface, penalty, c.exclusion if c.exclusion is not None else 3.0 * d,
                    c.search if c.search is not None else 0.25 * d,
-                   c.smoothing if c.smoothing is not None else 1e-3 * d, step_limit=0.01 * d)
+                   c.smoothing if c.smoothing is not None else 1e-3 * d, step_limit=0.01 * d,
+                   caps=cap_points)
 
 
 def build_model(cfg: Config) -> SolidModel:

@@ -19,8 +19,8 @@ from ..elements import TRI6
 from ._kernels import pair_forces
 from .pairing import blended_faces, nearest_face
 from .projection import project_candidates
-from .search import candidates
-from .surface import ContactSurface
+from .search import candidates, point_candidates
+from .surface import CapPoints, ContactSurface
 
 __all__ = ["Contact", "ContactResult"]
 
@@ -29,7 +29,7 @@ __all__ = ["Contact", "ContactResult"]
 class ContactResult:
     """The active pairs of one state, with their element-like arrays."""
 
-    sf: np.ndarray  #: (na,) slave face of each active pair
+    sf: np.ndarray  #: (na,) slave face of each active pair (indexing Contact.slave_faces)
     mf: np.ndarray  #: (na,) master face
     fe: np.ndarray  #: (na, 3(ns+nm)) N
     Ke: np.ndarray | None
@@ -47,22 +47,38 @@ class Contact:
     """Penalty self-contact on a ContactSurface (see the module docstring)."""
 
     def __init__(self, surface: ContactSurface, penalty: float, exclusion: float, search: float,
-                 smoothing: float = 0.0, step_limit: float = np.inf):
+                 smoothing: float = 0.0, step_limit: float = np.inf, caps: CapPoints | None = None):
         """penalty: ε_N, N/mm³; exclusion: mm of arc on one fiber within which faces never pair;
         search: mm, how far beyond a face's extent candidates are looked for; smoothing: δ, mm;
         step_limit: mm, the deepest penetration one Newton step may create (tcpa.solve.newton
-        shortens steps beyond it; inf: no limit)."""
+        shortens steps beyond it; inf: no limit); caps: the end caps' slave points (slave only:
+        against the surface's faces), or None.
+
+        The slave points are the surface's nf·nq (face by face) followed by the caps'; a point's
+        slave face indexes `slave_faces` (the surface's faces, then one padded cap face per cap
+        point) and its shape functions are row `pt_q` of `slave_phi`."""
         self.surface, self.penalty, self.exclusion, self.search = surface, penalty, exclusion, search
         self.smoothing = max(smoothing, 1e-12)
         self.step_limit = step_limit
         s = surface
         nf, nq = s.weight.shape
-        self.pt_face = np.repeat(np.arange(nf), nq)
-        self.pt_q = np.tile(np.arange(nq), nf)
+        self.caps = caps if caps is not None and len(caps.weight) else None
+        nc = 0 if self.caps is None else len(self.caps.weight)
+        self.pt_face = np.concatenate([np.repeat(np.arange(nf), nq), nf + np.arange(nc)])
+        self.pt_q = np.concatenate([np.tile(np.arange(nq), nf), nq + np.arange(nc)])
+        if self.caps is None:
+            self.slave_faces, self.slave_phi, self.pt_weight = s.faces, s.phi, s.weight.ravel()
+        else:
+            self.slave_faces = np.vstack([s.faces, self.caps.faces])
+            self.slave_phi = np.vstack([s.phi, self.caps.phi])
+            self.pt_weight = np.concatenate([s.weight.ravel(), self.caps.weight])
 
     def slave_points(self, x: np.ndarray) -> np.ndarray:
-        """(nf·nq, 3) current slave point positions (mm)."""
-        return np.einsum("qa,fak->fqk", self.surface.phi, x[self.surface.faces]).reshape(-1, 3)
+        """(nf·nq + caps, 3) current slave point positions (mm)."""
+        pts = np.einsum("qa,fak->fqk", self.surface.phi, x[self.surface.faces]).reshape(-1, 3)
+        if self.caps is None:
+            return pts
+        return np.vstack([pts, np.einsum("pa,pak->pk", self.caps.phi, x[self.caps.faces])])
 
     def evaluate(self, x: np.ndarray, want_tangent: bool) -> ContactResult:
         """Search, project and, for the penetrating points, forces (and tangents) at the current
@@ -71,6 +87,12 @@ class Contact:
         F = s.faces
         pts = self.slave_points(x)
         cand_pt, cand_face = candidates(s, x, pts, self.exclusion, self.search)
+        if self.caps is not None:
+            c = self.caps
+            cap_pt, cap_face = point_candidates(s, x, pts[-len(c.weight):], c.arc, c.body,
+                                                self.exclusion, self.search)
+            cand_pt = np.concatenate([cand_pt, cap_pt + len(pts) - len(c.weight)])
+            cand_face = np.concatenate([cand_face, cap_face])
         pass_p = np.zeros(len(pts))
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]
@@ -78,8 +100,8 @@ class Contact:
             return ContactResult(empty, empty, np.zeros((0, nd)), np.zeros((0, nd, nd)) if want_tangent
                                  else None, 0.0, np.full(len(pts), np.inf),
                                  np.zeros((0, 2), dtype=np.int64), pass_p, empty)
-        g, xi, eta, inside = project_candidates(x, F, s.phi, self.pt_face, self.pt_q, F, s.kind,
-                                                cand_pt, cand_face)
+        g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
+                                                self.pt_q, F, s.kind, cand_pt, cand_face)
         if s.kind != TRI6:
             use, gap, beta = blended_faces(g, xi, eta, cand_pt, cand_face, s.open_side, len(pts),
                                            self.search)
@@ -96,8 +118,9 @@ class Contact:
         wp = np.zeros(len(act))
         energy = 0.0
         if len(act):
-            energy = pair_forces(x, F, F, s.kind, a_sf, a_mf, s.phi[self.pt_q[p]],
-                                 s.weight[a_sf, self.pt_q[p]], np.stack([xi[act], eta[act]], axis=1),
+            energy = pair_forces(x, self.slave_faces, F, s.kind, a_sf, a_mf,
+                                 self.slave_phi[self.pt_q[p]], self.pt_weight[p],
+                                 np.stack([xi[act], eta[act]], axis=1),
                                  self.penalty, self.smoothing, beta, s.open_side, want_tangent, fe,
                                  Ke, wp)
             np.add.at(pass_p, p, wp)
@@ -107,10 +130,11 @@ class Contact:
     def nodal_fields(self, result: ContactResult, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
         """Point data for the fields file: at each surface node the smallest gap (mm) and the
         largest contact pressure (MPa) of the slave points of its faces; NaN off the surface
-        and, for the gap, where no master face is within the search distance."""
+        (the end caps included) and, for the gap, where no master face is within the search
+        distance."""
         nf, nq = self.surface.weight.shape
-        g = np.where(np.isfinite(result.gap), result.gap, np.nan).reshape(nf, nq)
-        p = self.pressure(result).reshape(nf, nq)
+        g = np.where(np.isfinite(result.gap), result.gap, np.nan)[:nf * nq].reshape(nf, nq)
+        p = self.pressure(result)[:nf * nq].reshape(nf, nq)
         g_face = np.where(np.isnan(g).all(axis=1), np.inf, np.nanmin(np.where(np.isnan(g), np.inf, g), axis=1))
         p_face = p.max(axis=1)
         F = self.surface.faces
@@ -128,4 +152,4 @@ class Contact:
 
     def total_force(self, result: ContactResult) -> float:
         """N, total contact force: Σ ω p(g) dA over the pairs of both surfaces."""
-        return float((result.pass_p * self.surface.weight.ravel()).sum())
+        return float((result.pass_p * self.pt_weight).sum())

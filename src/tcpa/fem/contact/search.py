@@ -7,7 +7,8 @@ orders (every face is slave and master), less the pairs on one fiber closer than
 of arc length), so that a face does not contact its neighbours. Every slave point of the slave
 face is then a candidate for the master face where it lies within the face's reach.
 `cross_candidates` does the same between a slave surface and a separate set of master faces (the
-periodic cell against its images), with no exclusion.
+periodic cell against its images), with no exclusion; `point_candidates` for single slave points
+(the end caps') against the surface's faces, with the exclusion.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from scipy.spatial import cKDTree
 from ..elements import TRI6
 from .surface import ContactSurface
 
-__all__ = ["candidates", "cross_candidates"]
+__all__ = ["candidates", "cross_candidates", "point_candidates"]
 
 
 def _face_boxes(xf: np.ndarray, kind: int):
@@ -76,3 +77,21 @@ def cross_candidates(xs_faces: np.ndarray, xm_faces: np.ndarray, kind: int, nq: 
     a, b = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     within = np.linalg.norm(cs[a] - cm[b], axis=1) <= es[a] + em[b] + search
     return _within_reach(np.stack([a[within], b[within]], axis=1), nq, pts, box, search)
+
+
+def point_candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, arc: np.ndarray,
+                     body: np.ndarray, exclusion: float, search: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cand_pt, cand_face): slave points pts (k, 3) mm (at arc-length coordinates arc (k,) mm on
+    fibers body (k,)) against the surface's faces at nodal positions x: the faces within whose
+    reach a point lies, less those on its fiber closer than exclusion (mm of arc)."""
+    s = surface
+    box = _face_boxes(x[s.faces], s.kind)
+    centre, extent, nc, bulge = box
+    near = cKDTree(centre).query_ball_point(pts, extent.max() + search)
+    cand_pt = np.repeat(np.arange(len(pts)), [len(n) for n in near])
+    cand_face = np.fromiter((f for n in near for f in n), dtype=np.int64, count=len(cand_pt))
+    rel = pts[cand_pt] - centre[cand_face]
+    keep = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
+            & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search)
+            & ((body[cand_pt] != s.body[cand_face]) | (np.abs(arc[cand_pt] - s.arc[cand_face]) > exclusion)))
+    return cand_pt[keep], cand_face[keep]

@@ -1,9 +1,13 @@
 """The contact surface: the mesh's outer faces (end caps excepted), oriented outward, with their
-slave points (docs/model.md, "Contact between turns": Surfaces).
+slave points (docs/model.md, "Contact between turns": Surfaces); and the end caps' slave points.
 
 Every face is both slave and master (two-pass). Its slave points are the face's quadrature points
 (`tcpa.fem.elements.face_quadrature`: 3x3 Gauss on quad8 and quad9, 6 points on tri6) with their
 reference areas; its shape functions are the element faces' (`tcpa.fem.elements.face_shape`).
+The end caps (the fiber's flat ends, triangles and quadrilaterals of the section mesh) are slave
+only (`CapPoints`): their points are kept out of the next turn's surface, the surface's points
+out of no cap (a cap's rim is the surface's edge, and a turn pressing into a cap's face presses
+on its rim first).
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import numpy as np
 
 from ..elements import QUAD8, QUAD9, TRI6, element_type, face_quadrature, face_shape, reference_nodes
 
-__all__ = ["ContactSurface", "outer_surface"]
+__all__ = ["CapPoints", "ContactSurface", "end_caps", "outer_surface"]
 
 _FACES = {  # per element kind: faces as (corners..., mid-edge nodes...), VTK node order
     "hexahedron20": [(0, 1, 2, 3, 8, 9, 10, 11), (4, 5, 6, 7, 12, 13, 14, 15),
@@ -49,15 +53,21 @@ class ContactSurface:
     open_side: np.ndarray
 
 
-def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndarray,
-                  node_body: np.ndarray | None = None) -> ContactSurface:
-    """Boundary faces of the mesh that are not end caps (faces with every node in end_nodes).
+@dataclass(frozen=True)
+class CapPoints:
+    """The end caps' slave points, one row per point: the nodes of its cap face (padded to the
+    contact surface's face size with the face's first node, whose shape function there is 0)."""
 
-    Args:
-        nodes: (n, 3) mm reference coordinates; blocks: mesh.ElementBlock's; node_arc: (n,) mm,
-        arc-length coordinate of each node's section; node_body: (n,) fiber id (default 0).
-    """
-    body_of = np.zeros(len(nodes), dtype=np.int64) if node_body is None else np.asarray(node_body)
+    faces: np.ndarray  #: (np, nfn) node indices of each point's cap face, padded
+    phi: np.ndarray  #: (np, nfn) the face's shape functions at the point (0 on the padding)
+    weight: np.ndarray  #: (np,) mm², reference area of each point
+    arc: np.ndarray  #: (np,) mm, arc-length coordinate of the cap along its fiber
+    body: np.ndarray  #: (np,) fiber id
+
+
+def _boundary_faces(nodes: np.ndarray, blocks):
+    """Per face size: (F (k, size) node indices, owner element centres (k, 3)) of the faces that
+    no two elements share."""
     faces, owners = [], []
     for b in blocks:
         # the element's centre: its map at the reference element's centre (the mean of its
@@ -70,9 +80,6 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
     by_size: dict[int, list] = {}
     for f, o in zip(faces, owners):
         by_size.setdefault(f.shape[1], []).append((f, o))
-    on_end = np.zeros(len(nodes), dtype=bool)
-    on_end[end_nodes] = True
-    found = []
     corner_counts = {8: 4, 9: 4, 6: 3}
     all_keys = []
     for size, parts in by_size.items():
@@ -85,9 +92,27 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
     for _, _, _, keys in all_keys:
         for k in map(tuple, keys):
             counts[k] = counts.get(k, 0) + 1
+    out = []
     for size, F, O, keys in all_keys:
         once = np.array([counts[tuple(k)] == 1 for k in keys], dtype=bool)
-        outer = once & ~on_end[F].all(axis=1)
+        out.append((size, F[once], O[once]))
+    return out
+
+
+def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndarray,
+                  node_body: np.ndarray | None = None) -> ContactSurface:
+    """Boundary faces of the mesh that are not end caps (faces with every node in end_nodes).
+
+    Args:
+        nodes: (n, 3) mm reference coordinates; blocks: mesh.ElementBlock's; node_arc: (n,) mm,
+        arc-length coordinate of each node's section; node_body: (n,) fiber id (default 0).
+    """
+    body_of = np.zeros(len(nodes), dtype=np.int64) if node_body is None else np.asarray(node_body)
+    on_end = np.zeros(len(nodes), dtype=bool)
+    on_end[end_nodes] = True
+    found = []
+    for size, F, O in _boundary_faces(nodes, blocks):
+        outer = ~on_end[F].all(axis=1)
         if outer.any():
             found.append((size, F[outer], O[outer]))
     if len(found) != 1:
@@ -122,3 +147,38 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
         open_side = np.array([count[k] == 1 for k in keys]).reshape(4, len(F)).T
     return ContactSurface(F, kind, node_arc[F].mean(axis=1), body_of[F[:, 0]], Z, phi, weight,
                           open_side)
+
+
+def end_caps(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndarray, nfn: int,
+             node_body: np.ndarray | None = None) -> CapPoints:
+    """The slave points of the end caps (boundary faces with every node in end_nodes, of any
+    kind: the section mesh's triangles and quadrilaterals), padded to nfn nodes per face (the
+    contact surface's face size, 8 or 9).
+
+    Args as outer_surface."""
+    body_of = np.zeros(len(nodes), dtype=np.int64) if node_body is None else np.asarray(node_body)
+    on_end = np.zeros(len(nodes), dtype=bool)
+    on_end[end_nodes] = True
+    faces, phis, weights = [], [], []
+    for size, F, _ in _boundary_faces(nodes, blocks):
+        F = F[on_end[F].all(axis=1)]
+        if not len(F):
+            continue
+        kind = _KIND_OF_SIZE[size]
+        X = nodes[F]
+        Z, W = face_quadrature(kind)
+        for (a, b), w in zip(Z, W):
+            N, dN, _ = face_shape(kind, a, b, 0.0)
+            t1 = np.einsum("a,fak->fk", dN[:, 0], X)
+            t2 = np.einsum("a,fak->fk", dN[:, 1], X)
+            pad = np.repeat(F[:, :1], nfn - size, axis=1)
+            faces.append(np.hstack([F, pad]))
+            phis.append(np.tile(np.concatenate([N, np.zeros(nfn - size)]), (len(F), 1)))
+            weights.append(w * np.linalg.norm(np.cross(t1, t2), axis=1))
+    if not faces:
+        e = np.zeros(0)
+        return CapPoints(np.zeros((0, nfn), dtype=np.int64), np.zeros((0, nfn)), e, e,
+                         np.zeros(0, dtype=np.int64))
+    F = np.vstack(faces)
+    return CapPoints(F, np.vstack(phis), np.concatenate(weights), node_arc[F[:, 0]],
+                     body_of[F[:, 0]])

@@ -81,12 +81,31 @@ def test_a_stalled_residual_below_the_force_level_is_accepted_only_when_asked():
     assert not status.converged  # 1e-6 > 1e-7 × 1: not negligible, the increment fails
 
 
-def test_the_factorised_tangent_is_kept_only_while_no_constraint_is_active():
+class Constrained(Gapped):
+    """Gapped whose evaluations name the constraints that carry force: the same one always, or
+    (changing) one more at every evaluation."""
+
+    def __init__(self, target, changing: bool, **kw):
+        super().__init__(target, **kw)
+        self.changing = changing
+
+    def evaluate(self, state, want_tangent):
+        ev = super().evaluate(state, want_tangent)
+        ev.active = np.arange(len(self.evaluations) if self.changing else 1)
+        return ev
+
+
+def test_the_factorised_tangent_is_kept_only_while_the_same_constraints_are_active():
     # modified Newton (refactor_ratio) reuses the tangent while the residual falls fast; while a
-    # gap is below the problem's active_gap (contact carrying force) every iteration takes a
-    # fresh one: an old tangent misses the points that came into contact since
+    # gap is below the problem's active_gap (contact carrying force) only as long as the same
+    # constraints carry force as where it was formed (an old tangent misses the points that came
+    # into contact since); where the problem does not say which, every iteration takes a fresh one
     kept = _newton(Gapped(np.array([0.5])), [0.0], refactor_ratio=0.3)[1]
-    fresh = _newton(Gapped(np.array([0.5]), active_gap=2.0), [0.0], refactor_ratio=0.3)[1]
-    assert kept.converged and fresh.converged
+    unknown = _newton(Gapped(np.array([0.5]), active_gap=2.0), [0.0], refactor_ratio=0.3)[1]
+    same = _newton(Constrained(np.array([0.5]), False, active_gap=2.0), [0.0], refactor_ratio=0.3)[1]
+    changing = _newton(Constrained(np.array([0.5]), True, active_gap=2.0), [0.0], refactor_ratio=0.3)[1]
+    assert all(s.converged for s in (kept, unknown, same, changing))
     assert kept.factorizations < kept.iterations
-    assert fresh.factorizations == fresh.iterations
+    assert same.factorizations == kept.factorizations and same.iterations == kept.iterations
+    assert unknown.factorizations == unknown.iterations
+    assert changing.factorizations == changing.iterations

@@ -27,6 +27,7 @@ class ToyEvaluation:
     energy: float
     gap: float = np.inf
     force_scale: float = 0.0
+    active: object = None
 
 
 @dataclass

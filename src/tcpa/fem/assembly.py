@@ -11,6 +11,7 @@ component of ψ (e.g. the rotation about the coil axis) is then exactly zero.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -120,6 +121,7 @@ class Assembled:
     #: zeroed, i.e. at held DOFs the support's force / moment
     gap: float  #: mm, smallest contact gap of the state (+inf without contact or none near)
     force_scale: float = 0.0  #: N, the rms of the elements' nodal forces: the problem's force level
+    active: Any = None  #: the slave points whose contact carries force (sorted), or None without contact
 
 
 class Structure:
@@ -358,7 +360,8 @@ class Structure:
         r[self.rp + np.flatnonzero(self.fixed_ref)] = 0.0
         r[self._held] = 0.0
         return Assembled(r, data if want_tangent else None, energy, reaction, min_gap,
-                         float(np.sqrt(squares / max(entries, 1))))
+                         float(np.sqrt(squares / max(entries, 1))),
+                         None if cr is None else np.unique(cr.point))
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no

@@ -47,11 +47,13 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     tangent is kept while every iteration reduces the residual by at least that ratio
     (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
     assembled and factorised anew, and so it is while the problem's constraints are active
-    (a gap below problem.active_gap).
+    (a gap below problem.active_gap) unless the same ones are active (evaluation.active) as
+    where the kept tangent was formed.
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
     r, data, energy = ev.residual, ev.tangent, ev.energy
+    tangent_active = ev.active  #: the active constraints where the factorised tangent was formed
     timings.assembly += time.perf_counter() - t0
     rn = float(np.linalg.norm(r))
     gap = ev.gap
@@ -115,14 +117,16 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         # converged: residual and correction both small, or the residual a thousand times
         # below its tolerance (then the next correction would be negligible)
         converged = rn_t <= 1e-3 * tol or (rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol)
-        # modified Newton: not while contact carries force (an old tangent misses the points
-        # that have come into contact since, and the iterations then wander)
+        # modified Newton: while contact carries force only as long as the same constraints do
+        # as where the tangent was formed (an old tangent misses the points that have come into
+        # contact since, and the iterations then wander)
         keep = (opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
-                and not ev_t.gap < problem.active_gap)
+                and (not ev_t.gap < problem.active_gap or _same(ev_t.active, tangent_active)))
         data = None
         if not converged and not keep:
             ev_t = problem.evaluate(trial, True)
             r_t, data, energy_t = ev_t.residual, ev_t.tangent, ev_t.energy
+            tangent_active = ev_t.active
         timings.assembly += time.perf_counter() - t0
         current, r, rn, energy = trial, r_t, rn_t, energy_t
         gap = ev_t.gap  # of the accepted trial
@@ -185,3 +189,8 @@ def _limit_penetration(problem: Problem, current, du, gap, step, trial, ev_t):
         trial = problem.update(current, du, step)
         ev_t = problem.evaluate(trial, False)
     return step, trial, ev_t
+
+
+def _same(active, tangent_active) -> bool:
+    """Whether two evaluations' active constraints are known and the same."""
+    return active is not None and tangent_active is not None and np.array_equal(active, tangent_active)

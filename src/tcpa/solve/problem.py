@@ -22,6 +22,7 @@ class Evaluation(Protocol):
     energy: float  #: the potential whose gradient is the residual
     gap: float  #: smallest gap of the problem's unilateral constraints (length; +inf if none)
     force_scale: float  #: the problem's force level (a stalled residual is judged against it)
+    active: Any  #: which unilateral constraints carry force (an array; None: not known)
 
 
 class Problem(Protocol):

@@ -14,6 +14,7 @@ periodic cell against its images), with no exclusion; `point_candidates` for sin
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from ..elements import TRI6
@@ -41,12 +42,32 @@ def _within_reach(pairs: np.ndarray, nq: int, pts: np.ndarray, box, search: floa
     reach: inside its bounding sphere, and within `search` of its mean plane (plus the face's own
     bulge out of that plane)."""
     centre, extent, nc, bulge = box
-    cand_pt = (pairs[:, 0][:, None] * nq + np.arange(nq)).ravel()
-    cand_face = np.repeat(pairs[:, 1], nq)
-    rel = pts[cand_pt] - centre[cand_face]
-    close = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
-             & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
-    return cand_pt[close], cand_face[close]
+    return _reach_kernel(np.ascontiguousarray(pairs, dtype=np.int64), nq, pts, centre, extent, nc,
+                         bulge, search)
+
+
+@njit(cache=True)
+def _reach_kernel(pairs, nq, pts, centre, extent, nc, bulge, search):
+    """_within_reach's loop: (cand_pt, cand_face), pair by pair and point by point."""
+    n = len(pairs) * nq
+    cand_pt = np.empty(n, dtype=np.int64)
+    cand_face = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(len(pairs)):
+        f = pairs[i, 1]
+        r_sphere = extent[f] + search
+        r_plane = bulge[f] + search
+        for q in range(nq):
+            p = pairs[i, 0] * nq + q
+            d0 = pts[p, 0] - centre[f, 0]
+            d1 = pts[p, 1] - centre[f, 1]
+            d2 = pts[p, 2] - centre[f, 2]
+            if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= r_sphere and \
+                    abs(d0 * nc[f, 0] + d1 * nc[f, 1] + d2 * nc[f, 2]) <= r_plane:
+                cand_pt[k] = p
+                cand_face[k] = f
+                k += 1
+    return cand_pt[:k], cand_face[:k]
 
 
 def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusion: float,
@@ -83,15 +104,26 @@ def point_candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, ar
                      body: np.ndarray, exclusion: float, search: float) -> tuple[np.ndarray, np.ndarray]:
     """(cand_pt, cand_face): slave points pts (k, 3) mm (at arc-length coordinates arc (k,) mm on
     fibers body (k,)) against the surface's faces at nodal positions x: the faces within whose
-    reach a point lies, less those on its fiber closer than exclusion (mm of arc)."""
+    reach a point lies, less those on its fiber closer than exclusion (mm of arc). The points
+    come in groups of one (body, arc) (an end cap): each group's faces are looked up once, from
+    its centre."""
     s = surface
     box = _face_boxes(x[s.faces], s.kind)
     centre, extent, nc, bulge = box
-    near = cKDTree(centre).query_ball_point(pts, extent.max() + search)
-    cand_pt = np.repeat(np.arange(len(pts)), [len(n) for n in near])
-    cand_face = np.fromiter((f for n in near for f in n), dtype=np.int64, count=len(cand_pt))
+    tree = cKDTree(centre)
+    keys, group = np.unique(np.stack([body, arc], axis=1), axis=0, return_inverse=True)
+    out_pt, out_face = [], []
+    for k, (b, a) in enumerate(keys):
+        members = np.flatnonzero(group.ravel() == k)
+        mid = pts[members].mean(axis=0)
+        radius = np.linalg.norm(pts[members] - mid, axis=1).max()
+        faces = np.asarray(tree.query_ball_point(mid, radius + extent.max() + search), dtype=np.int64)
+        faces = faces[(s.body[faces] != b) | (np.abs(s.arc[faces] - a) > exclusion)]
+        out_pt.append(np.repeat(members, len(faces)))
+        out_face.append(np.tile(faces, len(members)))
+    cand_pt = np.concatenate(out_pt) if out_pt else np.zeros(0, dtype=np.int64)
+    cand_face = np.concatenate(out_face) if out_face else np.zeros(0, dtype=np.int64)
     rel = pts[cand_pt] - centre[cand_face]
     keep = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
-            & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search)
-            & ((body[cand_pt] != s.body[cand_face]) | (np.abs(arc[cand_pt] - s.arc[cand_face]) > exclusion)))
+            & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
     return cand_pt[keep], cand_face[keep]

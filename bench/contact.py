@@ -5,6 +5,7 @@ paper's parametric coil closes by 140 °C under each thermal-strain convention.
     python bench/contact.py cost [--case validation|parametric] [--per-turn 16]
     python bench/contact.py closing [--convention integral|secant] [--pitch 2.0]
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
+    python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper]
 
 Prints its figures and the machine's core count.
 """
@@ -124,6 +125,24 @@ def closing(args) -> None:
     print(f"closes: {'no' if not closed else f'yes, first contact force at {closed[0]:g} °C'}")
 
 
+def solid(args) -> None:
+    """A short coil of the validation fiber heated to 140 °C under the default load: its length
+    against its solid length N d, and the deepest penetration over the run."""
+    pitch = args.pitch or 1.3
+    doc = {"geometry": {"turns": args.turns, "pitch": pitch}, "loading": {"T_end": 140.0, "end": args.end},
+           "mesh": {"per_turn": args.per_turn}}
+    cfg = config_from_dict(doc)
+    print(f"coil of {args.turns:g} turns, p = {pitch} mm, d = {cfg.geometry.fiber_diameter} mm, "
+          f"{args.end} end, load {cfg.loading.load} N, {cfg.loading.T0:g} -> 140 °C:", flush=True)
+    wall, rows, dof, ok = _run(doc, echo=True)[:4]
+    solid_length = args.turns * cfg.geometry.fiber_diameter
+    heat = [r for r in rows if r[0] == 2]
+    print(f"{dof} DOF, wall {wall:.1f} s, {'completed' if ok else 'incomplete'}")
+    print(f"L at {heat[-1][1]:g} °C: {heat[-1][2]:.4f} mm (solid length N d = {solid_length:.4f} mm, "
+          f"{100 * (heat[-1][2] / solid_length - 1):+.2f} %); deepest penetration over the run "
+          f"{-1e3 * min(0.0, min(r[3] for r in heat)):.2f} µm; contact force at the end {heat[-1][4]:.3f} N")
+
+
 def compression(args) -> None:
     forces = [0.05 * k for k in range(1, 21)] + [1.5, 2.0, 3.0]
     t0 = time.perf_counter()
@@ -140,8 +159,9 @@ def compression(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression"])
-    ap.add_argument("--turns", type=float, default=2.25)
+    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression", "solid"])
+    ap.add_argument("--turns", type=float, default=None, help="compression: 2.25, solid: 3")
+    ap.add_argument("--end", default="paper", choices=["paper", "guided"])
     ap.add_argument("--around", type=int, default=128)
     ap.add_argument("--rings", type=int, default=16)
     ap.add_argument("--grading", type=float, default=0.9, help="section grading towards the contact line")
@@ -152,7 +172,10 @@ def main() -> None:
     ap.add_argument("--pitch", type=float, default=None, help="mm (closing: 2.0, compression: 1.3)")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
-    {"hertz": hertz, "cost": cost, "closing": closing, "compression": compression}[args.what](args)
+    if args.turns is None:
+        args.turns = 3.0 if args.what == "solid" else 2.25
+    {"hertz": hertz, "cost": cost, "closing": closing, "compression": compression,
+     "solid": solid}[args.what](args)
 
 
 if __name__ == "__main__":

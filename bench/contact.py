@@ -99,18 +99,20 @@ def cost(args) -> None:
               f"{'never' if first is None else f'{first:g} °C'}", flush=True)
     print(f"contact adds {100 * (runs[True][0] / runs[False][0] - 1):+.0f} % to the wall time")
     off = {round(T, 6): i for T, i, f in runs[False][5]}
-    rows = [(T, i, f, off.get(round(T, 6))) for (T, i, f), r in zip(runs[True][5], runs[True][1]) if r[4] > 0]
-    if not rows:
+    touched = [(T, i, f, off.get(round(T, 6)))
+               for (T, i, f), r in zip(runs[True][5], runs[True][1]) if r[4] > 0]
+    if not touched:
         print("no increment carries contact force")
         return
-    both = [(i, o) for T, i, f, o in rows if o is not None]
-    print(f"{len(rows)} increments end with contact force: {sum(i for T, i, f, o in rows)} Newton "
-          f"iterations in their converged attempts ({sum(i for T, i, f, o in rows) / len(rows):.1f} "
-          f"each); at the {len(both)} temperatures the run without contact also reached, "
-          f"{sum(i for i, o in both)} against its {sum(o for i, o in both)} "
-          f"({sum(i for i, o in both) / max(1, sum(o for i, o in both)):.2f}×)")
+    total = sum(i for T, i, f, o in touched)
+    both = [(i, o) for T, i, f, o in touched if o is not None]
+    on_both, off_both, n_both = sum(i for i, o in both), sum(o for i, o in both), len(both)
+    print(f"{len(touched)} increments end with contact force: {total} Newton iterations in their "
+          f"converged attempts ({total / len(touched):.1f} each); at the {n_both} temperatures the "
+          f"run without contact also reached, {on_both} against its {off_both} "
+          f"({on_both / max(1, off_both):.2f}×)")
     print("T (°C) | iterations with contact | factorisations | iterations without contact")
-    for T, i, f, o in rows:
+    for T, i, f, o in touched:
         print(f"{T:7.2f} | {i:3d} | {f:3d} | {'-' if o is None else o}")
 
 

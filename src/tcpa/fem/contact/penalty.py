@@ -19,7 +19,7 @@ from ..elements import TRI6
 from ._kernels import pair_forces
 from .pairing import blended_faces, nearest_face
 from .projection import project_candidates
-from .search import candidates, point_candidates
+from .search import candidates
 from .surface import CapPoints, ContactSurface
 
 __all__ = ["Contact", "ContactResult"]
@@ -86,13 +86,10 @@ class Contact:
         s = self.surface
         F = s.faces
         pts = self.slave_points(x)
-        cand_pt, cand_face = candidates(s, x, pts, self.exclusion, self.search)
-        if self.caps is not None:
-            c = self.caps
-            cap_pt, cap_face = point_candidates(s, x, pts[-len(c.weight):], c.arc, c.body,
-                                                self.exclusion, self.search)
-            cand_pt = np.concatenate([cand_pt, cap_pt + len(pts) - len(c.weight)])
-            cand_face = np.concatenate([cand_face, cap_face])
+        caps = self.caps
+        cand_pt, cand_face = candidates(s, x, pts, self.exclusion, self.search,
+                                        None if caps is None else caps.arc,
+                                        None if caps is None else caps.body)
         pass_p = np.zeros(len(pts))
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]

@@ -7,8 +7,8 @@ orders (every face is slave and master), less the pairs on one fiber closer than
 of arc length), so that a face does not contact its neighbours. Every slave point of the slave
 face is then a candidate for the master face where it lies within the face's reach.
 `cross_candidates` does the same between a slave surface and a separate set of master faces (the
-periodic cell against its images), with no exclusion; `point_candidates` for single slave points
-(the end caps') against the surface's faces, with the exclusion.
+periodic cell against its images), with no exclusion. The end caps' slave points, when given,
+are candidates for the surface's faces within their reach, with the exclusion.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 from ..elements import TRI6
 from .surface import ContactSurface
 
-__all__ = ["candidates", "cross_candidates", "point_candidates"]
+__all__ = ["candidates", "cross_candidates"]
 
 
 def _face_boxes(xf: np.ndarray, kind: int):
@@ -39,43 +39,56 @@ def _face_boxes(xf: np.ndarray, kind: int):
 
 def _within_reach(pairs: np.ndarray, nq: int, pts: np.ndarray, box, search: float):
     """The slave points of each (slave face, master face) pair that lie within the master face's
-    reach: inside its bounding sphere, and within `search` of its mean plane (plus the face's own
-    bulge out of that plane)."""
+    reach (_in_reach)."""
+    cand_pt = (pairs[:, 0][:, None] * nq + np.arange(nq)).ravel()
+    cand_face = np.repeat(pairs[:, 1], nq)
+    return _in_reach(cand_pt, cand_face, pts, box, search)
+
+
+def _in_reach(cand_pt: np.ndarray, cand_face: np.ndarray, pts: np.ndarray, box, search: float):
+    """The (point, face) candidates whose point lies within the face's reach: inside its bounding
+    sphere, and within `search` of its mean plane (plus the face's own bulge out of that
+    plane)."""
     centre, extent, nc, bulge = box
-    return _reach_kernel(np.ascontiguousarray(pairs, dtype=np.int64), nq, pts, centre, extent, nc,
-                         bulge, search)
+    keep = _reach_mask(np.ascontiguousarray(cand_pt, dtype=np.int64),
+                       np.ascontiguousarray(cand_face, dtype=np.int64), pts, centre, extent, nc,
+                       bulge, search)
+    return cand_pt[keep], cand_face[keep]
 
 
 @njit(cache=True)
-def _reach_kernel(pairs, nq, pts, centre, extent, nc, bulge, search):
-    """_within_reach's loop: (cand_pt, cand_face), pair by pair and point by point."""
-    n = len(pairs) * nq
-    cand_pt = np.empty(n, dtype=np.int64)
-    cand_face = np.empty(n, dtype=np.int64)
-    k = 0
-    for i in range(len(pairs)):
-        f = pairs[i, 1]
-        r_sphere = extent[f] + search
-        r_plane = bulge[f] + search
-        for q in range(nq):
-            p = pairs[i, 0] * nq + q
-            d0 = pts[p, 0] - centre[f, 0]
-            d1 = pts[p, 1] - centre[f, 1]
-            d2 = pts[p, 2] - centre[f, 2]
-            if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= r_sphere and \
-                    abs(d0 * nc[f, 0] + d1 * nc[f, 1] + d2 * nc[f, 2]) <= r_plane:
-                cand_pt[k] = p
-                cand_face[k] = f
-                k += 1
-    return cand_pt[:k], cand_face[:k]
+def _reach_mask(cand_pt, cand_face, pts, centre, extent, nc, bulge, search):
+    """_in_reach's test, candidate by candidate."""
+    keep = np.empty(len(cand_pt), dtype=np.bool_)
+    for c in range(len(cand_pt)):
+        p, f = cand_pt[c], cand_face[c]
+        d0 = pts[p, 0] - centre[f, 0]
+        d1 = pts[p, 1] - centre[f, 1]
+        d2 = pts[p, 2] - centre[f, 2]
+        keep[c] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[f] + search and \
+            abs(d0 * nc[f, 0] + d1 * nc[f, 1] + d2 * nc[f, 2]) <= bulge[f] + search
+    return keep
 
 
 def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusion: float,
-               search: float) -> tuple[np.ndarray, np.ndarray]:
-    """(cand_pt, cand_face): slave point (index into pts, (nf·nq, 3) mm) and master face of each
-    candidate at nodal positions x (n, 3) mm; exclusion, search: mm (Contact)."""
+               search: float, cap_arc: np.ndarray | None = None,
+               cap_body: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(cand_pt, cand_face): slave point (index into pts: the surface's nf·nq points, then any
+    end-cap points, (np, 3) mm) and master face of each candidate at nodal positions x (n, 3) mm;
+    exclusion, search: mm (Contact); cap_arc, cap_body: (k,) the last k points' arc-length
+    coordinates (mm) and fibers (the end caps', _cap_candidates), or None."""
     s = surface
     box = _face_boxes(x[s.faces], s.kind)
+    cand_pt, cand_face = _face_candidates(s, box, pts, exclusion, search)
+    if cap_arc is None or not len(cap_arc):
+        return cand_pt, cand_face
+    first = len(pts) - len(cap_arc)
+    cap_pt, cap_face = _cap_candidates(s, box, pts[first:], cap_arc, cap_body, exclusion, search)
+    return np.concatenate([cand_pt, cap_pt + first]), np.concatenate([cand_face, cap_face])
+
+
+def _face_candidates(s: ContactSurface, box, pts: np.ndarray, exclusion: float, search: float):
+    """candidates among the surface's own faces and slave points."""
     centre, extent = box[0], box[1]
     pairs = cKDTree(centre).query_pairs(2.0 * extent.max() + search, output_type="ndarray")
     pairs = np.vstack([pairs, pairs[:, ::-1]]) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
@@ -100,16 +113,14 @@ def cross_candidates(xs_faces: np.ndarray, xm_faces: np.ndarray, kind: int, nq: 
     return _within_reach(np.stack([a[within], b[within]], axis=1), nq, pts, box, search)
 
 
-def point_candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, arc: np.ndarray,
-                     body: np.ndarray, exclusion: float, search: float) -> tuple[np.ndarray, np.ndarray]:
+def _cap_candidates(s: ContactSurface, box, pts: np.ndarray, arc: np.ndarray, body: np.ndarray,
+                    exclusion: float, search: float) -> tuple[np.ndarray, np.ndarray]:
     """(cand_pt, cand_face): slave points pts (k, 3) mm (at arc-length coordinates arc (k,) mm on
-    fibers body (k,)) against the surface's faces at nodal positions x: the faces within whose
-    reach a point lies, less those on its fiber closer than exclusion (mm of arc). The points
-    come in groups of one (body, arc) (an end cap): each group's faces are looked up once, from
-    its centre."""
-    s = surface
-    box = _face_boxes(x[s.faces], s.kind)
-    centre, extent, nc, bulge = box
+    fibers body (k,)) against the surface's faces (their boxes box): the faces within whose reach
+    a point lies, less those on its fiber closer than exclusion (mm of arc). The points come in
+    groups of one (body, arc) (an end cap): each group's faces are looked up once, from its
+    centre."""
+    centre, extent = box[0], box[1]
     tree = cKDTree(centre)
     keys, group = np.unique(np.stack([body, arc], axis=1), axis=0, return_inverse=True)
     out_pt, out_face = [], []
@@ -121,9 +132,4 @@ def point_candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, ar
         faces = faces[(s.body[faces] != b) | (np.abs(s.arc[faces] - a) > exclusion)]
         out_pt.append(np.repeat(members, len(faces)))
         out_face.append(np.tile(faces, len(members)))
-    cand_pt = np.concatenate(out_pt) if out_pt else np.zeros(0, dtype=np.int64)
-    cand_face = np.concatenate(out_face) if out_face else np.zeros(0, dtype=np.int64)
-    rel = pts[cand_pt] - centre[cand_face]
-    keep = ((np.linalg.norm(rel, axis=1) <= extent[cand_face] + search)
-            & (np.abs(np.einsum("ck,ck->c", rel, nc[cand_face])) <= bulge[cand_face] + search))
-    return cand_pt[keep], cand_face[keep]
+    return _in_reach(np.concatenate(out_pt), np.concatenate(out_face), pts, box, search)

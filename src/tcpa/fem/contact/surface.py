@@ -99,6 +99,21 @@ def _boundary_faces(nodes: np.ndarray, blocks):
     return out
 
 
+def _slave_points(kind: int, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(φ (nq, nfn), w (nf, nq) mm²): the shape functions at the face kind's quadrature points and
+    each point's reference area on faces with nodal positions X (nf, nfn, 3) mm."""
+    Z, W = face_quadrature(kind)
+    phi = np.empty((len(Z), X.shape[1]))
+    weight = np.empty((len(X), len(Z)))
+    for q, (a, b) in enumerate(Z):
+        Nq, dq, _ = face_shape(kind, a, b, 0.0)
+        phi[q] = Nq
+        t1 = np.einsum("a,fak->fk", dq[:, 0], X)
+        t2 = np.einsum("a,fak->fk", dq[:, 1], X)
+        weight[:, q] = W[q] * np.linalg.norm(np.cross(t1, t2), axis=1)
+    return phi, weight
+
+
 def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndarray,
                   node_body: np.ndarray | None = None) -> ContactSurface:
     """Boundary faces of the mesh that are not end caps (faces with every node in end_nodes).
@@ -127,16 +142,8 @@ def outer_surface(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np
     flip = np.einsum("fk,fk->f", n, np.einsum("a,fak->fk", N, X) - O) < 0
     F = F.copy()
     F[flip] = F[flip][:, _FLIP[size]]
-    Z, W = face_quadrature(kind)
-    phi = np.empty((len(Z), size))
-    weight = np.empty((len(F), len(Z)))
-    X = nodes[F]
-    for q, (a, b) in enumerate(Z):
-        Nq, dq, _ = face_shape(kind, a, b, 0.0)
-        phi[q] = Nq
-        t1 = np.einsum("a,fak->fk", dq[:, 0], X)
-        t2 = np.einsum("a,fak->fk", dq[:, 1], X)
-        weight[:, q] = W[q] * np.linalg.norm(np.cross(t1, t2), axis=1)
+    Z = face_quadrature(kind)[0]
+    phi, weight = _slave_points(kind, nodes[F])
     open_side = np.zeros((len(F), 4), dtype=bool)
     if kind != TRI6:
         sides = [F[:, [0, 3]], F[:, [1, 2]], F[:, [0, 1]], F[:, [3, 2]]]
@@ -164,17 +171,12 @@ def end_caps(nodes: np.ndarray, blocks, end_nodes: np.ndarray, node_arc: np.ndar
         F = F[on_end[F].all(axis=1)]
         if not len(F):
             continue
-        kind = _KIND_OF_SIZE[size]
-        X = nodes[F]
-        Z, W = face_quadrature(kind)
-        for (a, b), w in zip(Z, W):
-            N, dN, _ = face_shape(kind, a, b, 0.0)
-            t1 = np.einsum("a,fak->fk", dN[:, 0], X)
-            t2 = np.einsum("a,fak->fk", dN[:, 1], X)
-            pad = np.repeat(F[:, :1], nfn - size, axis=1)
-            faces.append(np.hstack([F, pad]))
-            phis.append(np.tile(np.concatenate([N, np.zeros(nfn - size)]), (len(F), 1)))
-            weights.append(w * np.linalg.norm(np.cross(t1, t2), axis=1))
+        phi, weight = _slave_points(_KIND_OF_SIZE[size], nodes[F])  # (nq, size), (nf, nq)
+        nq = len(phi)
+        padded = np.hstack([F, np.repeat(F[:, :1], nfn - size, axis=1)])
+        faces.append(np.repeat(padded, nq, axis=0))  # face by face, point by point
+        phis.append(np.tile(np.hstack([phi, np.zeros((nq, nfn - size))]), (len(F), 1)))
+        weights.append(weight.ravel())
     if not faces:
         e = np.zeros(0)
         return CapPoints(np.zeros((0, nfn), dtype=np.int64), np.zeros((0, nfn)), e, e,

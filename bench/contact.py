@@ -5,7 +5,8 @@ paper's parametric coil closes by 140 °C under each thermal-strain convention.
     python bench/contact.py cost [--case validation|parametric] [--per-turn 16]
     python bench/contact.py closing [--convention integral|secant] [--pitch 2.0]
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
-    python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper]
+    python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper --friction 0]
+    python bench/contact.py cycle [--friction 0.3 --per-turn 8]
 
 Prints its figures and the machine's core count.
 """
@@ -62,7 +63,7 @@ def _run(doc: dict, echo: bool = False):
 
     def _record(inc):
         s = inc.state
-        cr = probe.evaluate(st.nodes + s.u, False)
+        cr = probe.evaluate(st.nodes + s.u, False, s.history)
         g = cr.gap[np.isfinite(cr.gap)]
         out.append((inc.step, inc.temperature, model.length_of(s), g.min() if len(g) else math.nan,
                     probe.total_force(cr) if st.contact else 0.0))
@@ -132,10 +133,11 @@ def solid(args) -> None:
     against its solid length N d, and the deepest penetration over the run."""
     pitch = args.pitch or 1.3
     doc = {"geometry": {"turns": args.turns, "pitch": pitch}, "loading": {"T_end": 140.0, "end": args.end},
-           "mesh": {"per_turn": args.per_turn}}
+           "mesh": {"per_turn": args.per_turn}, "contact": {"friction": args.friction}}
     cfg = config_from_dict(doc)
     print(f"coil of {args.turns:g} turns, p = {pitch} mm, d = {cfg.geometry.fiber_diameter} mm, "
-          f"{args.end} end, load {cfg.loading.load} N, {cfg.loading.T0:g} -> 140 °C:", flush=True)
+          f"{args.end} end, load {cfg.loading.load} N, {cfg.loading.T0:g} -> 140 °C, friction "
+          f"μ = {args.friction:g}:", flush=True)
     wall, rows, dof, ok = _run(doc, echo=True)[:4]
     solid_length = args.turns * cfg.geometry.fiber_diameter
     heat = [r for r in rows if r[0] == 2]
@@ -143,6 +145,35 @@ def solid(args) -> None:
     print(f"L at {heat[-1][1]:g} °C: {heat[-1][2]:.4f} mm (solid length N d = {solid_length:.4f} mm, "
           f"{100 * (heat[-1][2] / solid_length - 1):+.2f} %); deepest penetration over the run "
           f"{-1e3 * min(0.0, min(r[3] for r in heat)):.2f} µm; contact force at the end {heat[-1][4]:.3f} N")
+
+
+def cycle(args) -> None:
+    """The paper's parametric coil heated to 140 °C (its turns close up) and cooled back to its
+    T0, frictionless and with friction μ: the hysteresis loop's width, the largest difference
+    between the cooling and the heating branch's length at the same temperature, and the length
+    it is left with."""
+    mus = (0.0, args.friction) if args.friction > 0 else (0.0,)
+    for mu in mus:
+        doc = {**PARAMETRIC, "loading": {**PARAMETRIC["loading"], "cycle": True},
+               "mesh": {"per_turn": args.per_turn}, "contact": {"friction": mu}}
+        print(f"parametric coil, 23 -> 140 -> 23 °C, friction μ = {mu:g}:", flush=True)
+        wall, rows, dof, ok, tm, steps = _run(doc)
+        heat = {round(T, 6): L for step, T, L, g, F in rows if step == 2}
+        cool = {round(T, 6): L for step, T, L, g, F in rows if step == 3}
+        both = sorted(set(heat) & set(cool))
+        width = [(cool[T] - heat[T], T) for T in both]
+        w, Tw = max(width, key=lambda d: abs(d[0])) if width else (math.nan, math.nan)
+        L0 = next(L for step, T, L, g, F in rows if step == 1)
+        print(f"  {dof} DOF, wall {wall:.1f} s, {'completed' if ok else 'incomplete'}, "
+              f"{tm.iterations} Newton iterations, {tm.factorizations} factorisations")
+        print(f"  loop width (L cooling - L heating at the same T) {1e3 * w:+.2f} µm at {Tw:g} °C "
+              f"({100 * w / L0:+.3f} % of the loaded length {L0:.4f} mm); back at "
+              f"{rows[-1][1]:g} °C: L {rows[-1][2]:.4f} mm ({1e3 * (rows[-1][2] - L0):+.2f} µm)")
+        print("  T (°C) | L heating (mm) | L cooling (mm) | contact force heating / cooling (N)")
+        Fh = {round(T, 6): F for step, T, L, g, F in rows if step == 2}
+        Fc = {round(T, 6): F for step, T, L, g, F in rows if step == 3}
+        for T in both:
+            print(f"  {T:7.2f} | {heat[T]:.5f} | {cool[T]:.5f} | {Fh[T]:.4f} / {Fc[T]:.4f}")
 
 
 def compression(args) -> None:
@@ -161,7 +192,7 @@ def compression(args) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression", "solid"])
+    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression", "solid", "cycle"])
     ap.add_argument("--turns", type=float, default=None, help="compression: 2.25, solid: 3")
     ap.add_argument("--end", default="paper", choices=["paper", "guided"])
     ap.add_argument("--around", type=int, default=128)
@@ -172,12 +203,15 @@ def main() -> None:
     ap.add_argument("--per-turn", type=int, default=8)
     ap.add_argument("--convention", default="integral", choices=["integral", "secant"])
     ap.add_argument("--pitch", type=float, default=None, help="mm (closing: 2.0, compression: 1.3)")
+    ap.add_argument("--friction", type=float, default=None, help="μ (solid: 0, cycle: 0.3)")
     args = ap.parse_args()
+    if args.friction is None:
+        args.friction = 0.3 if args.what == "cycle" else 0.0
     print(f"cores: {os.cpu_count()}")
     if args.turns is None:
         args.turns = 3.0 if args.what == "solid" else 2.25
     {"hertz": hertz, "cost": cost, "closing": closing, "compression": compression,
-     "solid": solid}[args.what](args)
+     "solid": solid, "cycle": cycle}[args.what](args)
 
 
 if __name__ == "__main__":

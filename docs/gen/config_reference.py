@@ -132,7 +132,7 @@ CROSS = [
     ({"geometry.fiber_diameter": 5.0}, "the fiber must be thinner than the coil"),
     ({"geometry.pitch": 1.0}, "the unloaded turns must not overlap"),
     ({"core.radius": 0.5}, "the core must lie inside the fiber"),
-    ({"contact.friction": 0.3}, "only frictionless contact is implemented"),
+    ({"model.kind": "periodic", "contact.friction": 0.3}, "the periodic cell is frictionless"),
     ({"loading.T_end": 23.0}, "the heating step must change the temperature"),
     ({"loading.mode": "isometric", "loading.load": 0.1}, "an isometric test has no hanging load"),
     ({"loading.prestrain": 0.05}, "an isotonic test has no prestrain"),

@@ -75,6 +75,9 @@ class ToyModel:
     def extrapolate(self, state, previous, factor):
         return ToyState(state.x + factor * (state.x - previous.x))
 
+    def commit(self, state):
+        return state  # no history
+
 
 def toy_config(**solver) -> Config:
     opts = dict(line_search=False, refactor_ratio=0.0, linear_solver="superlu", max_iterations=30)

@@ -248,7 +248,9 @@ class Contact(_Section):
                                "outer-face size)", _POSITIVE)
     penalty_factor: float = _f(1.0, "multiplies E_min(T0) / h in the default penalty; the penetration "
                                "at pressure p is about p h / (factor E_min)", _POSITIVE)
-    friction: float = _f(0.0, "Coulomb friction coefficient; only 0 (frictionless) is implemented", real(0))
+    friction: float = _f(0.0, "Coulomb friction coefficient μ between turns (0: frictionless, the "
+                         "paper's); regularised stick/slip with the tangential penalty ε_T = ε_N "
+                         "(docs/model.md 'Friction'); the coil only, not the periodic cell", real(0))
     exclusion: float | None = _f(None, "mm of fiber arc length within which two surface points never "
                                  "pair (default 3 d: a face does not contact its own neighbours)", _POSITIVE)
     search: float | None = _f(None, "mm, gap below which surface pairs are searched and enter the "

@@ -205,9 +205,10 @@ def check_config(cfg: Config) -> None:
         _check_periodic(cfg)
     if core.radius >= g.fiber_radius:
         raise ConfigError("core.radius", core.radius, f"must be < fiber radius {g.fiber_radius:g} mm")
-    if cfg.contact.friction != 0.0:
+    if cfg.contact.friction != 0.0 and cfg.model.kind == "periodic":
         raise ConfigError("contact.friction", cfg.contact.friction,
-                          "must be 0: only frictionless contact is implemented")
+                          "must be 0 with model.kind = 'periodic' (the cell's contact with its "
+                          "images is frictionless)")
     ld = cfg.loading
     if ld.T_end == ld.T0:
         raise ConfigError("loading.T_end", ld.T_end, f"must differ from loading.T0 = {ld.T0:g}")

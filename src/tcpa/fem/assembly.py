@@ -101,13 +101,15 @@ class State:
     u: np.ndarray  #: (n_nodes, 3) mm
     u_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: mm
     psi: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: rad, rotation vector of the end
+    history: Any = None  #: the contact's friction anchors at the last converged state
+    #: (tcpa.fem.contact.Anchors; None: frictionless, or nothing in contact yet); never changed in place
 
     @property
     def R(self) -> np.ndarray:
         return rotation_matrix(self.psi)
 
     def copy(self) -> "State":
-        return State(self.u.copy(), self.u_ref.copy(), self.psi.copy())
+        return State(self.u.copy(), self.u_ref.copy(), self.psi.copy(), self.history)
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,8 @@ class Structure:
         """
         self.nodes = nodes
         self.gradient_split = gradient_split
-        self.symmetric = not gradient_split  #: whether the tangent is symmetric
+        #: whether the tangent is symmetric (not with CalculiX's thermal kinematics or friction)
+        self.symmetric = not gradient_split and (contact is None or getattr(contact, "friction", 0.0) == 0.0)
         self.blocks = blocks
         n = len(nodes)
         self.n_nodes = n
@@ -265,7 +268,16 @@ class Structure:
         """The contact result (gaps, active pairs) of a state, or None without contact."""
         if self.contact is None:
             return None
-        return self.contact.evaluate(self.nodes + state.u, False)
+        return self.contact.evaluate(self.nodes + state.u, False, state.history)
+
+    def commit(self, state: State) -> State:
+        """The converged state with its contact's friction anchors renewed (tcpa.fem.contact.
+        Contact.commit); the state itself without friction."""
+        if self.contact is None or getattr(self.contact, "friction", 0.0) == 0.0:
+            return state
+        new = state.copy()
+        new.history = self.contact.commit(self.nodes + state.u, state.history)
+        return new
 
     # --------------------------------------------------------------------- kinematics
     def slave_map(self, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -316,7 +328,7 @@ class Structure:
         cr = None
         min_gap = np.inf
         if self.contact is not None:
-            cr = self.contact.evaluate(self.nodes + state.u, want_tangent)
+            cr = self.contact.evaluate(self.nodes + state.u, want_tangent, state.history)
             finite = cr.gap[np.isfinite(cr.gap)]
             min_gap = float(finite.min()) if len(finite) else np.inf
             if want_tangent and len(cr.near_pairs):

@@ -187,10 +187,16 @@ class SolidModel:
         the rotation vector ψ are all additive coordinates)."""
         guess = State(state.u + factor * (state.u - previous.u),
                       state.u_ref + factor * (state.u_ref - previous.u_ref),
-                      state.psi + factor * (state.psi - previous.psi))
+                      state.psi + factor * (state.psi - previous.psi), state.history)
         guess.psi[self.structure.fixed_ref[3:]] = 0.0
         self.structure.apply_reference(guess)
         return guess
+
+    def commit(self, state: State) -> State:
+        """A converged state with its history renewed for the next increment: the contact's
+        friction anchors (tcpa.fem.contact.Contact.commit); the state itself without friction."""
+        commit = getattr(self.structure, "commit", None)
+        return commit(state) if commit is not None else state
 
     def min_gap(self, state: State) -> float:
         """mm, the smallest contact gap of a state (+inf without contact or none near)."""
@@ -423,7 +429,7 @@ def build_contact(cfg: Config, mesh, centerline, caps: bool = True) -> Contact:
     return Contact(surface, penalty, c.exclusion if c.exclusion is not None else 3.0 * d,
                    c.search if c.search is not None else 0.25 * d,
                    c.smoothing if c.smoothing is not None else 1e-3 * d, step_limit=0.01 * d,
-                   caps=cap_points)
+                   caps=cap_points, friction=c.friction)
 
 
 def build_model(cfg: Config) -> SolidModel:

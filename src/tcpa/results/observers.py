@@ -145,7 +145,16 @@ class Checkpoint:
         if "prev_u" in ck:
             previous = (float(ck["prev_value"]), State(ck["prev_u"], ck["prev_u_ref"], ck["prev_psi"]))
         return cls(records, float(L[0]) if len(L) else None, (int(ck["step"]), float(ck["value"])),
-                   State(ck["u"], ck["u_ref"], ck["psi"]), previous, int(ck["n_fields"]))
+                   checkpoint_state(ck), previous, int(ck["n_fields"]))
+
+
+def checkpoint_state(ck) -> Any:
+    """The converged state a checkpoint's arrays hold (with its friction anchors, if any)."""
+    from ..fem.assembly import State
+    from ..fem.contact import Anchors
+
+    history = Anchors(ck["anchor_keys"], ck["anchor_xi"]) if "anchor_keys" in ck else None
+    return State(ck["u"], ck["u_ref"], ck["psi"], history)
 
 
 class Checkpointer:
@@ -177,6 +186,8 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     arrays.update(key=np.array(key), L_loaded=np.array([] if L_loaded is None else [L_loaded]),
                   step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
                   psi=state.psi, n_fields=np.array(n_fields))
+    if state.history is not None:  # friction anchors: resuming continues from the same ones
+        arrays.update(anchor_keys=state.history.keys, anchor_xi=state.history.xi)
     if inc.previous is not None:
         arrays.update(prev_value=np.array(inc.previous[0]), prev_u=inc.previous[1].u,
                       prev_u_ref=inc.previous[1].u_ref, prev_psi=inc.previous[1].psi)

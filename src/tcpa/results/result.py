@@ -170,8 +170,8 @@ def load(folder: str | Path) -> Result:
     state = None
     ck = folder / "checkpoint.npz"
     if ck.exists():
-        from ..fem.assembly import State
+        from .observers import checkpoint_state
 
         with np.load(ck) as z:
-            state = State(z["u"], z["u_ref"], z["psi"])
+            state = checkpoint_state(z)
     return Result(curve, summary, config, state=state, key=summary.get("config_hash"), folder=folder)

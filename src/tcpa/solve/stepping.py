@@ -124,7 +124,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)
                 if status.converged:
                     previous = (x, state)
-                    state, x = new, (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
+                    state, x = model.commit(new), (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
                     inc = Increment(step, x, T, P, status, state, previous)
                     for observer in observers:
                         observer.on_increment(inc)

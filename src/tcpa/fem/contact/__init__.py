@@ -1,5 +1,5 @@
-"""Frictionless self-contact of the fiber surface: penalty, Gauss point to surface (docs/model.md,
-"Contact between turns").
+"""Self-contact of the fiber surface: penalty, Gauss point to surface, frictionless or with
+regularised Coulomb friction (docs/model.md, "Contact between turns").
 
 Every outer face of the mesh (the end caps excepted) is both slave and master (two-pass). At each
 slave point the closest point on every candidate master face is found by Newton's method and the
@@ -12,7 +12,7 @@ carry a penalty pressure, whose force and (complex-step) tangent go to the two f
     law          the smoothed penalty law, the quadrilateral faces' blending weights (numba)
     pairing      which candidates carry a point: blended quad faces, nearest tri6 face
     _kernels     the pairs' forces and tangents (numba, private)
-    penalty      Contact (the public interface) and ContactResult
+    penalty      Contact (the public interface), ContactResult and Anchors (friction history)
 
 The face shape functions are the elements': tcpa.fem.elements.face_shape.
 """
@@ -21,8 +21,8 @@ from ..elements import QUAD8, QUAD9, TRI6
 from ..elements import face_shape as _shape
 from .law import blend_weight, blend_weights, penalty_law
 from .pairing import BLEND
-from .penalty import Contact, ContactResult
+from .penalty import Anchors, Contact, ContactResult
 from .projection import INSIDE_TOL, project_candidates
 from .surface import ContactSurface, outer_surface
 
-__all__ = ["ContactSurface", "Contact", "ContactResult", "outer_surface"]
+__all__ = ["Anchors", "ContactSurface", "Contact", "ContactResult", "outer_surface"]

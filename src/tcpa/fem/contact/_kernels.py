@@ -1,5 +1,5 @@
 """The pairs' forces and tangents, numba-compiled: private to `Contact` (docs/model.md, "Contact
-between turns": Tangent).
+between turns": Tangent, Friction).
 
 A pair's energy is w ω(ξ*) Φ(g) (w: the slave point's reference area, mm²; ω: the blending
 weight, tcpa.fem.contact.law). Its force on the two faces' nodes is
@@ -7,6 +7,15 @@ weight, tcpa.fem.contact.law). Its force on the two faces' nodes is
 the closest point, where ∂g/∂ξ = 0) and ∇ξ* from the projection's optimality condition; the
 tangent is the complex-step derivative of that force through the projection (exact to
 round-off), symmetrised.
+
+With friction (μ > 0) a pair with an anchor ξ_a (the master face's point it stuck to at the last
+converged state) adds the regularised Coulomb force of the slip chord g_T = x_m(ξ*) - x_m(ξ_a)
+(mm): traction τ = ε_T r g_T with r = 1 while ε_T |g_T| <= μ p (stick) and r = μ p / (ε_T |g_T|)
+beyond (slip: |τ| = μ p, the return map), p the pair's pressure (one pass, MPa). Its force is
+w ω τ · ∂g_T/∂x (the blending weights share the traction among a point's faces, as they share
+its pressure), and the pair's energy gains w ω ψ, ψ the incremental potential (N/mm: ½ ε_T |g_T|²
+in stick, μ p |g_T| - (μ p)² / (2 ε_T) in slip). The tangent is again the complex-step derivative
+of the force (r, p and ω included), and not symmetrised.
 """
 
 from __future__ import annotations
@@ -14,15 +23,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ..elements import face_shape_into
 from .law import blend_weight, penalty_law
 from .projection import _dot3, _gap_ws
 
 
 @njit(cache=True)
 def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, beta, open_side, N,
-                   dN, ddN, out, grad):
-    """One pair's energy E = w ω(ξ*) Φ(g) (N·mm) and its gradient into grad (3(ns+nm),), in the
-    coordinates' scalar type. Returns (E, ξ*, η*, ω p)."""
+                   dN, ddN, out, grad, mu, eps_t, xa, ya, has_anchor, Na, dNa, ddNa):
+    """One pair's energy E = w ω(ξ*) (Φ(g) + ψ) (N·mm) and its force into grad (3(ns+nm),), in
+    the coordinates' scalar type; friction (ψ, see the module docstring) where mu > 0 and
+    has_anchor, the anchor (xa, ya) on the master face, with real work arrays Na, dNa, ddNa.
+    Returns (E, ξ*, η*, ω p, r), r the return map's ratio (1: stick or no friction)."""
     g, xi, eta, n0, n1, n2 = _gap_ws(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out)
     pr, _, Phi = penalty_law(g, eps, delta)
     ns, nm = xs_nodes.shape[0], xm_nodes.shape[0]
@@ -39,7 +51,34 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
         k = 3 * (ns + b)
         grad[k], grad[k + 1], grad[k + 2] = -c * N[b] * n0, -c * N[b] * n1, -c * N[b] * n2
     ex, ey = w * Phi * dSx * Sy, w * Phi * Sx * dSy  # w Φ ∂ω/∂ξ, w Φ ∂ω/∂η
-    if ex.real != 0.0 or ey.real != 0.0:
+    rr = 1.0 + 0.0 * g
+    Ef = 0.0 * g
+    if mu > 0.0 and has_anchor:
+        face_shape_into(kind_m, xa, ya, Na, dNa, ddNa)
+        t0, t1, t2 = out[0, 0], out[0, 1], out[0, 2]  # g_T = x_m(ξ*) - x_m(ξ_a)
+        for b in range(nm):
+            t0 -= Na[b] * xm_nodes[b, 0]
+            t1 -= Na[b] * xm_nodes[b, 1]
+            t2 -= Na[b] * xm_nodes[b, 2]
+        q = t0 * t0 + t1 * t1 + t2 * t2
+        lim = mu * pr
+        if eps_t * eps_t * q.real > lim.real * lim.real:  # slip: back onto |τ| = μ p
+            nq = np.sqrt(q)
+            rr = lim / (eps_t * nq)
+            psi = lim * nq - lim * lim / (2.0 * eps_t)
+        else:
+            psi = 0.5 * eps_t * q
+        sc = w * om * eps_t * rr  # w ω τ = sc g_T
+        for b in range(nm):
+            k = 3 * (ns + b)
+            dn = sc * (N[b] - Na[b])
+            grad[k] += dn * t0
+            grad[k + 1] += dn * t1
+            grad[k + 2] += dn * t2
+        ex += sc * _dot3(out, 1, t0, t1, t2)
+        ey += sc * _dot3(out, 2, t0, t1, t2)
+        Ef = w * om * psi
+    if ex != 0.0 or ey != 0.0:
         # ∇ξ* from F_i = (x_s - x_m(ξ*)) · x_m,i = 0: H dξ* = (∂F/∂x) dx
         d0, d1, d2 = -out[0, 0], -out[0, 1], -out[0, 2]
         for a in range(ns):
@@ -60,15 +99,18 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
                 grad[3 * a + k] += phi[a] * tk
             for b in range(nm):
                 grad[3 * (ns + b) + k] += -N[b] * tk + dk * (c1 * dN[b, 0] + c2 * dN[b, 1])
-    return w * om * Phi, xi, eta, om * pr
+    return w * om * Phi + Ef, xi, eta, om * pr, rr
 
 
 @njit(parallel=True, cache=True)
 def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, pair_xi, eps,
-                delta, beta, open_side, want_tangent, fe, Ke, wp):
+                delta, beta, open_side, want_tangent, fe, Ke, wp, mu, eps_t, pair_anchor, pair_has,
+                anchor_out, slip_out):
     """Penalty forces fe (na, 3(ns+nm)) and tangents Ke on the active pairs' nodes (slave face's
-    first, then the master face's) and each pair's weighted pressure ω p into wp (MPa). Returns
-    the penalty energy (N·mm)."""
+    first, then the master face's) and each pair's weighted pressure ω p into wp (MPa). Friction
+    where mu > 0 (ε_T = eps_t, N/mm³) on the pairs with pair_has, anchored at pair_anchor (na, 2);
+    each pair's anchor after the return map into anchor_out (ξ* where it had none) and whether
+    it slips into slip_out. Returns the energy (N·mm; with friction its incremental potential)."""
     na = len(pair_sf)
     ns, nm = sfaces.shape[1], mfaces.shape[1]
     nd = 3 * (ns + nm)
@@ -79,13 +121,21 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         xm_nodes = x[mfaces[pair_mf[p]]]
         phi = pair_phi[p]
         N, dN, ddN, out = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3)), np.zeros((6, 3))
+        Na, dNa, ddNa = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3))
         grad = np.empty(nd)
-        e, xi, eta, wpr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
-                                         pair_xi[p, 1], pair_w[p], eps, delta, beta,
-                                         open_side[pair_mf[p]], N, dN, ddN, out, grad)
+        xa, ya, has = pair_anchor[p, 0], pair_anchor[p, 1], pair_has[p]
+        e, xi, eta, wpr, rr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
+                                             pair_xi[p, 1], pair_w[p], eps, delta, beta,
+                                             open_side[pair_mf[p]], N, dN, ddN, out, grad, mu, eps_t,
+                                             xa, ya, has, Na, dNa, ddNa)
         energy[p] = e
         wp[p] = wpr
         fe[p, :] = grad
+        if has:  # the return map: the anchor follows a slipping point to within μ p / ε_T
+            anchor_out[p, 0], anchor_out[p, 1] = xi - rr * (xi - xa), eta - rr * (eta - ya)
+        else:
+            anchor_out[p, 0], anchor_out[p, 1] = xi, eta
+        slip_out[p] = rr < 1.0
         if not want_tangent:
             continue
         xsc = xs_nodes.astype(np.complex128)
@@ -101,13 +151,16 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
             else:
                 xmc[node - ns, k] += 1j * h
             _pair_gradient(xsc, phi, xmc, kind_m, xi + 0j, eta + 0j, pair_w[p], eps, delta, beta,
-                           open_side[pair_mf[p]], Nc, dNc, ddNc, outc, gradc)
+                           open_side[pair_mf[p]], Nc, dNc, ddNc, outc, gradc, mu, eps_t, xa, ya, has,
+                           Na, dNa, ddNa)
             for i in range(nd):
                 Ke[p, i, j] = gradc[i].imag / h
             if node < ns:
                 xsc[node, k] -= 1j * h
             else:
                 xmc[node - ns, k] -= 1j * h
+        if mu > 0.0:  # friction: not symmetric
+            continue
         for i in range(nd):
             for j in range(i + 1, nd):
                 s = 0.5 * (Ke[p, i, j] + Ke[p, j, i])

@@ -133,7 +133,9 @@ class ImageContact:
         wp = np.zeros(na)
         energy = pair_forces(xall, F, self.mfaces, s.kind, a_sf, a_mf, s.phi[self.pt_q[p]],
                              s.weight[a_sf, self.pt_q[p]], np.stack([xi[act], eta[act]], axis=1),
-                             self.penalty, self.smoothing, beta, self.m_open, want_tangent, fe, Ke, wp)
+                             self.penalty, self.smoothing, beta, self.m_open, want_tangent, fe, Ke, wp,
+                             0.0, 0.0, np.zeros((na, 2)), np.zeros(na, dtype=np.bool_),
+                             np.zeros((na, 2)), np.zeros(na, dtype=np.bool_))
         np.add.at(pass_p, p, wp)
         # the chain rule to y = (x, δ, φ)
         half = nd // 2

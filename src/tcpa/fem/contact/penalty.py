@@ -7,6 +7,12 @@ the nearest tri6 face, tcpa.fem.contact.pairing), and for the pairs with g < δ 
 forces and tangents (the private kernels). With both surfaces slave and master each contact is
 counted from both sides: the contact pressure is twice one pass's (weighted) p, and the total
 contact force the sum of ω p dA over all pairs.
+
+With Coulomb friction (friction = μ > 0) each active pair (slave point, master face) carries an
+anchor: the master face's point ξ_a it stuck to at the last converged state, kept in `Anchors`
+(tcpa.fem.assembly.State.history) and renewed by `Contact.commit` after every converged
+increment (the return map: a slipping point's anchor follows it to within μ p / ε_T). A pair
+without an anchor (it came into contact during the increment) carries no friction until then.
 """
 
 from __future__ import annotations
@@ -22,7 +28,28 @@ from .projection import project_candidates
 from .search import candidates
 from .surface import CapPoints, ContactSurface
 
-__all__ = ["Contact", "ContactResult"]
+__all__ = ["Anchors", "Contact", "ContactResult"]
+
+
+@dataclass(frozen=True)
+class Anchors:
+    """Friction history: per (slave point, master face) pair in contact at the last converged
+    state, its anchor on the master face."""
+
+    keys: np.ndarray  #: (k,) int64, sorted: slave point · n_master_faces + master face
+    xi: np.ndarray  #: (k, 2) the anchor's face coordinates (ξ_a, η_a)
+
+    @classmethod
+    def empty(cls) -> "Anchors":
+        return cls(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
+
+    def lookup(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(xi (n, 2), has (n,) bool): the anchors of the pairs with these keys."""
+        if len(self.keys) == 0:
+            return np.zeros((len(keys), 2)), np.zeros(len(keys), dtype=bool)
+        i = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+        has = self.keys[i] == keys
+        return np.where(has[:, None], self.xi[i], 0.0), has
 
 
 @dataclass
@@ -41,18 +68,24 @@ class ContactResult:
     pass_p: np.ndarray  #: (n_points,) MPa, one pass's pressure at each slave point, Σ_f ω_f p(g_f)
     point: np.ndarray  #: (na,) the slave point of each active pair (a point may pair with several
     #: faces where they blend)
+    anchor: np.ndarray | None = None  #: (na, 2) with friction: each pair's anchor after the
+    #: return map (its ξ* where it had none)
+    slip: np.ndarray | None = None  #: (na,) bool, with friction: the pair slips
 
 
 class Contact:
     """Penalty self-contact on a ContactSurface (see the module docstring)."""
 
     def __init__(self, surface: ContactSurface, penalty: float, exclusion: float, search: float,
-                 smoothing: float = 0.0, step_limit: float = np.inf, caps: CapPoints | None = None):
+                 smoothing: float = 0.0, step_limit: float = np.inf, caps: CapPoints | None = None,
+                 friction: float = 0.0, tangential_penalty: float | None = None):
         """penalty: ε_N, N/mm³; exclusion: mm of arc on one fiber within which faces never pair;
         search: mm, how far beyond a face's extent candidates are looked for; smoothing: δ, mm;
         step_limit: mm, the deepest penetration one Newton step may create (tcpa.solve.newton
         shortens steps beyond it; inf: no limit); caps: the end caps' slave points (slave only:
-        against the surface's faces), or None.
+        against the surface's faces), or None; friction: Coulomb's μ (0: frictionless);
+        tangential_penalty: ε_T, N/mm³ (default ε_N): a sticking point slips back by at most
+        μ p / ε_T.
 
         The slave points are the surface's nf·nq (face by face) followed by the caps'; a point's
         slave face indexes `slave_faces` (the surface's faces, then one padded cap face per cap
@@ -60,6 +93,8 @@ class Contact:
         self.surface, self.penalty, self.exclusion, self.search = surface, penalty, exclusion, search
         self.smoothing = max(smoothing, 1e-12)
         self.step_limit = step_limit
+        self.friction = float(friction)
+        self.tangential_penalty = float(penalty if tangential_penalty is None else tangential_penalty)
         s = surface
         nf, nq = s.weight.shape
         self.caps = caps if caps is not None and len(caps.weight) else None
@@ -80,9 +115,10 @@ class Contact:
             return pts
         return np.vstack([pts, np.einsum("pa,pak->pk", self.caps.phi, x[self.caps.faces])])
 
-    def evaluate(self, x: np.ndarray, want_tangent: bool) -> ContactResult:
+    def evaluate(self, x: np.ndarray, want_tangent: bool, history: Anchors | None = None) -> ContactResult:
         """Search, project and, for the penetrating points, forces (and tangents) at the current
-        nodal positions x (n, 3) mm."""
+        nodal positions x (n, 3) mm; history: the friction anchors of the last converged state
+        (with friction; None: no pair has one)."""
         s = self.surface
         F = s.faces
         pts = self.slave_points(x)
@@ -96,7 +132,9 @@ class Contact:
         if len(cand_pt) == 0:
             return ContactResult(empty, empty, np.zeros((0, nd)), np.zeros((0, nd, nd)) if want_tangent
                                  else None, 0.0, np.full(len(pts), np.inf),
-                                 np.zeros((0, 2), dtype=np.int64), pass_p, empty)
+                                 np.zeros((0, 2), dtype=np.int64), pass_p, empty,
+                                 np.zeros((0, 2)) if self.friction > 0 else None,
+                                 np.zeros(0, dtype=bool) if self.friction > 0 else None)
         g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
                                                 self.pt_q, F, s.kind, cand_pt, cand_face)
         if s.kind != TRI6:
@@ -114,15 +152,31 @@ class Contact:
         Ke = np.zeros((len(act), nd, nd)) if want_tangent else np.zeros((1, 1, 1))
         wp = np.zeros(len(act))
         energy = 0.0
+        mu = self.friction
+        anchor, has = (history or Anchors.empty()).lookup(p * len(F) + a_mf) if mu > 0 else \
+            (np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool))
+        anchor_out, slip = np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool)
         if len(act):
             energy = pair_forces(x, self.slave_faces, F, s.kind, a_sf, a_mf,
                                  self.slave_phi[self.pt_q[p]], self.pt_weight[p],
                                  np.stack([xi[act], eta[act]], axis=1),
                                  self.penalty, self.smoothing, beta, s.open_side, want_tangent, fe,
-                                 Ke, wp)
+                                 Ke, wp, mu, self.tangential_penalty, anchor, has, anchor_out, slip)
             np.add.at(pass_p, p, wp)
         return ContactResult(a_sf, a_mf, fe, Ke if want_tangent else None, energy, gap, near_pairs,
-                             pass_p, p)
+                             pass_p, p, anchor_out if mu > 0 else None, slip if mu > 0 else None)
+
+    def commit(self, x: np.ndarray, history: Anchors | None) -> Anchors | None:
+        """The friction anchors after a converged increment at nodal positions x (n, 3) mm, from
+        the last ones: every pair in contact keeps its anchor (stick) or moves it by the return
+        map (slip); new pairs are anchored where they are; pairs no longer in contact drop theirs.
+        None when frictionless."""
+        if self.friction <= 0.0:
+            return None
+        r = self.evaluate(x, False, history)
+        keys = r.point * len(self.surface.faces) + r.mf
+        order = np.argsort(keys)
+        return Anchors(keys[order], r.anchor[order])
 
     def nodal_fields(self, result: ContactResult, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
         """Point data for the fields file: at each surface node the smallest gap (mm) and the

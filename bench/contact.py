@@ -148,15 +148,17 @@ def solid(args) -> None:
 
 
 def cycle(args) -> None:
-    """The paper's parametric coil heated to 140 °C (its turns close up) and cooled back to its
-    T0, frictionless and with friction μ: the hysteresis loop's width, the largest difference
+    """The paper's parametric coil heated to 138 °C (its turns close up) and cooled back to its
+    T0 in the same 5 °C increments, frictionless and with friction μ: the hysteresis loop's width, the largest difference
     between the cooling and the heating branch's length at the same temperature, and the length
     it is left with."""
     mus = (0.0, args.friction) if args.friction > 0 else (0.0,)
     for mu in mus:
-        doc = {**PARAMETRIC, "loading": {**PARAMETRIC["loading"], "cycle": True},
+        # T_end = T0 + 23 steps: the cooling branch steps through the heating branch's temperatures
+        doc = {**PARAMETRIC, "loading": {**PARAMETRIC["loading"], "cycle": True, "T_end": 138.0,
+                                         "temperature_step": 5.0},
                "mesh": {"per_turn": args.per_turn}, "contact": {"friction": mu}}
-        print(f"parametric coil, 23 -> 140 -> 23 °C, friction μ = {mu:g}:", flush=True)
+        print(f"parametric coil, 23 -> 138 -> 23 °C, friction μ = {mu:g}:", flush=True)
         wall, rows, dof, ok, tm, steps = _run(doc)
         heat = {round(T, 6): L for step, T, L, g, F in rows if step == 2}
         cool = {round(T, 6): L for step, T, L, g, F in rows if step == 3}

@@ -2,7 +2,7 @@
 paper's parametric coil closes by 140 °C under each thermal-strain convention.
 
     python bench/contact.py hertz [--around 128 --rings 16 --grading 0.9 --loads 0.25,0.5,1,2]
-    python bench/contact.py cost [--case validation|parametric] [--per-turn 16]
+    python bench/contact.py cost [--case validation|parametric] [--per-turn 16] [--friction 0]
     python bench/contact.py closing [--convention integral|secant] [--pitch 2.0]
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
     python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper --friction 0]
@@ -91,9 +91,10 @@ def cost(args) -> None:
     doc = {**base, "mesh": {"per_turn": args.per_turn}}
     runs = {}
     for enabled in (False, True):
-        wall, rows, dof, ok, tm, steps = runs[enabled] = _run({**doc, "contact": {"enabled": enabled}})
+        contact = {"enabled": enabled, "friction": args.friction if enabled else 0.0}
+        wall, rows, dof, ok, tm, steps = runs[enabled] = _run({**doc, "contact": contact})
         first = next((T for step, T, L, g, F in rows if step == 2 and g < 0), None)
-        print(f"{args.case}, contact {'on ' if enabled else 'off'}: {dof} DOF, wall {wall:.1f} s, "
+        print(f"{args.case}, contact {f'on (μ = {args.friction:g})' if enabled else 'off'}: {dof} DOF, wall {wall:.1f} s, "
               f"{'completed' if ok else 'incomplete'}, {tm.iterations} Newton iterations, "
               f"{tm.factorizations} factorisations, L at the end {rows[-1][2]:.4f} mm, "
               f"min gap {rows[-1][3]:+.4f} mm, first penetration at "
@@ -205,7 +206,7 @@ def main() -> None:
     ap.add_argument("--per-turn", type=int, default=8)
     ap.add_argument("--convention", default="integral", choices=["integral", "secant"])
     ap.add_argument("--pitch", type=float, default=None, help="mm (closing: 2.0, compression: 1.3)")
-    ap.add_argument("--friction", type=float, default=None, help="μ (solid: 0, cycle: 0.3)")
+    ap.add_argument("--friction", type=float, default=None, help="μ (solid, cost: 0; cycle: 0.3)")
     args = ap.parse_args()
     if args.friction is None:
         args.friction = 0.3 if args.what == "cycle" else 0.0

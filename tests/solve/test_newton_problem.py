@@ -37,6 +37,27 @@ def test_line_search_brings_it_home():
     assert status.converged and abs(new.x[0]) < 1e-9
 
 
+class Misleading(ToyProblem):
+    """The arctan problem with an 'energy' that falls the farther x goes from its root: not the
+    residual's potential (as friction's incremental potential is not quite)."""
+
+    def evaluate(self, state, want_tangent):
+        ev = super().evaluate(state, want_tangent)
+        return ToyEvaluation(ev.residual, ev.tangent, -1e6 * float(np.abs(state.x).sum()))
+
+
+@pytest.mark.parametrize("conservative", [True, False])
+def test_the_line_search_trusts_the_energy_only_of_a_conservative_problem(conservative):
+    # from x = 2 the full Newton step overshoots to |x| > 2 (the residual grows), yet lowers the
+    # misleading energy: taken as a potential, it lets the step through and Newton diverges;
+    # judged by the residual alone, the step is halved and Newton converges
+    p = Misleading(np.array([0.0]), conservative=conservative)
+    new, status = _newton(p, [2.0], line_search=True)
+    assert status.converged is not conservative
+    if not conservative:
+        assert abs(new.x[0]) < 1e-9
+
+
 class Gapped(ToyProblem):
     """The toy with a wall: gap = 1 - x (length units); a step may overrun it by at most
     max_penetration."""

@@ -35,6 +35,7 @@ class ToyProblem:
     target: np.ndarray
     max_penetration: float = np.inf
     active_gap: float = -np.inf
+    conservative: bool = True
     evaluations: list = field(default_factory=list)
 
     def evaluate(self, state: ToyState, want_tangent: bool) -> ToyEvaluation:

@@ -51,6 +51,12 @@ class Equilibrium:
         return contact.step_limit if contact is not None else np.inf
 
     @property
+    def conservative(self) -> bool:
+        """Whether the residual is the energy's gradient: not with friction between the turns."""
+        contact = self.structure.contact
+        return contact is None or getattr(contact, "friction", 0.0) == 0.0
+
+    @property
     def active_gap(self) -> float:
         """mm: contact points carry force below this gap (the law's smoothing δ; -inf: no contact)."""
         contact = self.structure.contact

@@ -88,10 +88,11 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         r_t, energy_t = ev_t.residual, ev_t.energy
         rn_t = float(np.linalg.norm(r_t))
         if opts.line_search:
-            # The problem is conservative: a step is accepted when it lowers the residual norm or
-            # gives sufficient decrease of the potential energy (Armijo); only if both fail is it
+            # A conservative problem: a step is accepted when it lowers the residual norm or gives
+            # sufficient decrease of the potential energy (Armijo); only if both fail is it
             # halved. A pure residual-norm merit would choke the first iterations of a soft coil.
-            slope = float(r @ du)
+            # Without a potential (friction) the residual norm alone judges.
+            slope = float(r @ du) if problem.conservative else 0.0
             tries = 0
             while tries < 6 and not (
                     np.isfinite(rn_t) and (rn_t <= (1.0 - 1e-4 * step) * rn

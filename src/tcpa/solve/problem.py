@@ -26,7 +26,14 @@ class Evaluation(Protocol):
 
 
 class Problem(Protocol):
-    """A conservative nonlinear system r(x) = 0 in the problem's reduced unknowns."""
+    """A nonlinear system r(x) = 0 in the problem's reduced unknowns, conservative (r the gradient
+    of the energy) unless it says otherwise."""
+
+    @property
+    def conservative(self) -> bool:
+        """Whether the residual is the gradient of the evaluation's energy (False: the energy is
+        only an estimate, e.g. with friction's incremental potential, and Newton's line search
+        judges steps by the residual alone)."""
 
     @property
     def max_penetration(self) -> float:

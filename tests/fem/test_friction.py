@@ -159,3 +159,18 @@ def test_a_rigid_fiber_pressed_on_a_clamped_one_sticks_then_slips_through_newton
     assert reactions[4:20] == pytest.approx(MU * normal[4:20], rel=1e-6)
     assert reactions[19] - reactions[20] == pytest.approx(eps * 2e-5 * area[20], rel=2e-3)
     assert reactions[-10:] == pytest.approx(-MU * normal[-10:], rel=1e-6)
+
+
+def test_the_friction_force_is_mu_times_the_contact_force_in_slip_and_less_in_stick():
+    nodes, surf = two_fibers(0.985, around=16, layers=1)
+    c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3, friction=MU)
+    h = c.commit(nodes, None)
+    _, N0, r0 = _slid(c, nodes, 0.0, h)
+    assert c.friction_force(r0) < 1e-12 * N0  # at the anchors: no slip yet (round-off)
+    F, N, r = _slid(c, nodes, 0.05, h)
+    assert r.slip.all() and c.friction_force(r) == pytest.approx(MU * N, rel=1e-9) == pytest.approx(F)
+    F, N, r = _slid(c, nodes, 1e-5, h)
+    assert not r.slip.any() and 0 < c.friction_force(r) < MU * N
+    assert c.friction_force(r) == pytest.approx(F, rel=1e-9)
+    frictionless = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3)
+    assert frictionless.friction_force(frictionless.evaluate(nodes, False)) == 0.0

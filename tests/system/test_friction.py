@@ -53,6 +53,9 @@ def test_a_closed_coil_with_friction_cycles_with_a_loop_and_resumes_exactly(tmp_
     assert res.completed
     cooling = c[c.step == 3]
     assert cooling.contact_force.iloc[0] > 0  # closed at the top of the cycle
+    # the turns grip: friction up to μ times the contact force, never more
+    assert c.friction_force.max() > 0.1 * 0.3 * c.contact_force.max()
+    assert (c.friction_force <= 0.3 * c.contact_force * (1 + 1e-9)).all()
     heat, cool = _branches(c)
     width = np.abs(cool - heat).max()
     # frictionless, the same coil comes back along its heating branch

@@ -102,8 +102,12 @@ class SolidModel:
     def curve_columns(self) -> tuple[str, ...]:
         """The names of the columns `measures` gives, in the curve's order: here the contact
         columns, N, -, mm: total contact force, points in contact, smallest gap (contact
-        enabled)."""
-        return ("contact_force", "contact_points", "min_gap") if self.structure.contact else ()
+        enabled), and with friction N: the total friction force."""
+        contact = self.structure.contact
+        if not contact:
+            return ()
+        return ("contact_force", "contact_points", "min_gap") + \
+            (("friction_force",) if getattr(contact, "friction", 0.0) > 0 else ())
 
     @property
     def field_names(self) -> tuple[str, ...]:
@@ -128,6 +132,8 @@ class SolidModel:
         near = cs.gap[np.isfinite(cs.gap)]
         columns = dict(contact_force=contact.total_force(cs), contact_points=float((cs.gap < 0).sum()),
                        min_gap=float(near.min()) if len(near) else math.nan)
+        if getattr(contact, "friction", 0.0) > 0:
+            columns["friction_force"] = contact.friction_force(cs)
         gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
         return columns, {"contact_gap": gap_n, "contact_pressure": p_n}
 

@@ -34,7 +34,7 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
     """One pair's energy E = w ω(ξ*) (Φ(g) + ψ) (N·mm) and its force into grad (3(ns+nm),), in
     the coordinates' scalar type; friction (ψ, see the module docstring) where mu > 0 and
     has_anchor, the anchor (xa, ya) on the master face, with real work arrays Na, dNa, ddNa.
-    Returns (E, ξ*, η*, ω p, r), r the return map's ratio (1: stick or no friction)."""
+    Returns (E, ξ*, η*, ω p, r, ω |τ|), r the return map's ratio (1: stick or no friction)."""
     g, xi, eta, n0, n1, n2 = _gap_ws(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out)
     pr, _, Phi = penalty_law(g, eps, delta)
     ns, nm = xs_nodes.shape[0], xm_nodes.shape[0]
@@ -53,6 +53,7 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
     ex, ey = w * Phi * dSx * Sy, w * Phi * Sx * dSy  # w Φ ∂ω/∂ξ, w Φ ∂ω/∂η
     rr = 1.0 + 0.0 * g
     Ef = 0.0 * g
+    tm = 0.0 * g
     if mu > 0.0 and has_anchor:
         face_shape_into(kind_m, xa, ya, Na, dNa, ddNa)
         t0, t1, t2 = out[0, 0], out[0, 1], out[0, 2]  # g_T = x_m(ξ*) - x_m(ξ_a)
@@ -78,6 +79,7 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
         ex += sc * _dot3(out, 1, t0, t1, t2)
         ey += sc * _dot3(out, 2, t0, t1, t2)
         Ef = w * om * psi
+        tm = om * eps_t * rr * np.sqrt(q)
     if ex != 0.0 or ey != 0.0:
         # ∇ξ* from F_i = (x_s - x_m(ξ*)) · x_m,i = 0: H dξ* = (∂F/∂x) dx
         d0, d1, d2 = -out[0, 0], -out[0, 1], -out[0, 2]
@@ -99,18 +101,18 @@ def _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, xi0, eta0, w, eps, delta, be
                 grad[3 * a + k] += phi[a] * tk
             for b in range(nm):
                 grad[3 * (ns + b) + k] += -N[b] * tk + dk * (c1 * dN[b, 0] + c2 * dN[b, 1])
-    return w * om * Phi + Ef, xi, eta, om * pr, rr
+    return w * om * Phi + Ef, xi, eta, om * pr, rr, tm
 
 
 @njit(parallel=True, cache=True)
 def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, pair_xi, eps,
                 delta, beta, open_side, want_tangent, fe, Ke, wp, mu, eps_t, pair_anchor, pair_has,
-                anchor_out, slip_out):
+                anchor_out, slip_out, wt):
     """Penalty forces fe (na, 3(ns+nm)) and tangents Ke on the active pairs' nodes (slave face's
     first, then the master face's) and each pair's weighted pressure ω p into wp (MPa). Friction
     where mu > 0 (ε_T = eps_t, N/mm³) on the pairs with pair_has, anchored at pair_anchor (na, 2);
     each pair's anchor after the return map into anchor_out (ξ* where it had none) and whether
-    it slips into slip_out. Returns the energy (N·mm; with friction its incremental potential)."""
+    it slips into slip_out, its weighted traction ω |τ| into wt (MPa). Returns the energy (N·mm; with friction its incremental potential)."""
     na = len(pair_sf)
     ns, nm = sfaces.shape[1], mfaces.shape[1]
     nd = 3 * (ns + nm)
@@ -124,7 +126,7 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         Na, dNa, ddNa = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3))
         grad = np.empty(nd)
         xa, ya, has = pair_anchor[p, 0], pair_anchor[p, 1], pair_has[p]
-        e, xi, eta, wpr, rr = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
+        e, xi, eta, wpr, rr, wt[p] = _pair_gradient(xs_nodes, phi, xm_nodes, kind_m, pair_xi[p, 0],
                                              pair_xi[p, 1], pair_w[p], eps, delta, beta,
                                              open_side[pair_mf[p]], N, dN, ddN, out, grad, mu, eps_t,
                                              xa, ya, has, Na, dNa, ddNa)

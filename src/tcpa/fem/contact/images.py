@@ -135,7 +135,7 @@ class ImageContact:
                              s.weight[a_sf, self.pt_q[p]], np.stack([xi[act], eta[act]], axis=1),
                              self.penalty, self.smoothing, beta, self.m_open, want_tangent, fe, Ke, wp,
                              0.0, 0.0, np.zeros((na, 2)), np.zeros(na, dtype=np.bool_),
-                             np.zeros((na, 2)), np.zeros(na, dtype=np.bool_))
+                             np.zeros((na, 2)), np.zeros(na, dtype=np.bool_), np.zeros(na))
         np.add.at(pass_p, p, wp)
         # the chain rule to y = (x, δ, φ)
         half = nd // 2

@@ -71,6 +71,8 @@ class ContactResult:
     anchor: np.ndarray | None = None  #: (na, 2) with friction: each pair's anchor after the
     #: return map (its ξ* where it had none)
     slip: np.ndarray | None = None  #: (na,) bool, with friction: the pair slips
+    pass_t: np.ndarray | None = None  #: (n_points,) MPa, with friction: one pass's friction
+    #: traction at each slave point, Σ_f ω_f |τ_f|
 
 
 class Contact:
@@ -134,7 +136,8 @@ class Contact:
                                  else None, 0.0, np.full(len(pts), np.inf),
                                  np.zeros((0, 2), dtype=np.int64), pass_p, empty,
                                  np.zeros((0, 2)) if self.friction > 0 else None,
-                                 np.zeros(0, dtype=bool) if self.friction > 0 else None)
+                                 np.zeros(0, dtype=bool) if self.friction > 0 else None,
+                                 np.zeros(len(pts)) if self.friction > 0 else None)
         g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
                                                 self.pt_q, F, s.kind, cand_pt, cand_face)
         if s.kind != TRI6:
@@ -156,15 +159,19 @@ class Contact:
         anchor, has = (history or Anchors.empty()).lookup(p * len(F) + a_mf) if mu > 0 else \
             (np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool))
         anchor_out, slip = np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool)
+        wt, pass_t = np.zeros(len(act)), np.zeros(len(pts))
         if len(act):
             energy = pair_forces(x, self.slave_faces, F, s.kind, a_sf, a_mf,
                                  self.slave_phi[self.pt_q[p]], self.pt_weight[p],
                                  np.stack([xi[act], eta[act]], axis=1),
                                  self.penalty, self.smoothing, beta, s.open_side, want_tangent, fe,
-                                 Ke, wp, mu, self.tangential_penalty, anchor, has, anchor_out, slip)
+                                 Ke, wp, mu, self.tangential_penalty, anchor, has, anchor_out, slip,
+                                 wt)
             np.add.at(pass_p, p, wp)
+            np.add.at(pass_t, p, wt)
         return ContactResult(a_sf, a_mf, fe, Ke if want_tangent else None, energy, gap, near_pairs,
-                             pass_p, p, anchor_out if mu > 0 else None, slip if mu > 0 else None)
+                             pass_p, p, anchor_out if mu > 0 else None, slip if mu > 0 else None,
+                             pass_t if mu > 0 else None)
 
     def commit(self, x: np.ndarray, history: Anchors | None) -> Anchors | None:
         """The friction anchors after a converged increment at nodal positions x (n, 3) mm, from
@@ -204,3 +211,8 @@ class Contact:
     def total_force(self, result: ContactResult) -> float:
         """N, total contact force: Σ ω p(g) dA over the pairs of both surfaces."""
         return float((result.pass_p * self.pt_weight).sum())
+
+    def friction_force(self, result: ContactResult) -> float:
+        """N, total friction force: Σ ω |τ| dA over the pairs of both surfaces (0 frictionless);
+        at most μ times total_force, equal to it where every pair slips."""
+        return 0.0 if result.pass_t is None else float((result.pass_t * self.pt_weight).sum())

@@ -150,7 +150,10 @@ def thermal_strain(alpha: Polynomial, T: float, T0: float, convention: str, T_re
 
 
 def transversely_isotropic_compliance(E11, E22, G12, nu12, nu23) -> np.ndarray:
-    """6x6 compliance S (1/MPa), axis 1 the symmetry axis, G23 = E22 / (2(1 + ν23))."""
+    """6x6 compliance S (1/MPa), axis 1 the symmetry axis, G23 = E22 / (2(1 + ν23)); ValueError
+    where a modulus is not positive (a tiny one can underflow to 0 in a temperature blend)."""
+    if not (E11 > 0 and E22 > 0 and G12 > 0):
+        raise ValueError(f"moduli must be positive: E11 = {E11:g}, E22 = {E22:g}, G12 = {G12:g} MPa")
     G23 = E22 / (2.0 * (1.0 + nu23))
     S = np.zeros((6, 6))
     S[0, 0] = 1.0 / E11

@@ -58,6 +58,32 @@ def test_the_line_search_trusts_the_energy_only_of_a_conservative_problem(conser
         assert abs(new.x[0]) < 1e-9
 
 
+class Relaxed(ToyProblem):
+    """The arctan problem with its tangent `factor` times too stiff: Newton converges linearly,
+    the error shrinking by 1 - 1/factor per iteration."""
+
+    factor = 2.0
+
+    def evaluate(self, state, want_tangent):
+        ev = super().evaluate(state, want_tangent)
+        return ToyEvaluation(ev.residual, None if ev.tangent is None else self.factor * ev.tangent, ev.energy)
+
+
+class Creeping(Relaxed):
+    factor = 1000.0
+
+
+def test_steady_progress_at_the_iteration_limit_goes_on_and_creeping_does_not():
+    # halving the residual per iteration, 20 iterations do not reach 1e-8 of it, 28 do: Newton
+    # goes on past the limit rather than failing (the increment would be cut back and redone)
+    new, status = _newton(Relaxed(np.array([0.0])), [0.5], max_iterations=20)
+    assert status.converged and 20 < status.iterations <= 40 and abs(new.x[0]) < 1e-8
+    # falling by 0.1 % per iteration is no progress worth waiting for: it stops at the limit
+    _, status = _newton(Creeping(np.array([0.0])), [0.5], max_iterations=20)
+    assert not status.converged and status.iterations == 20
+    assert all(b < a for a, b in zip(status.residuals, status.residuals[1:]))
+
+
 class Gapped(ToyProblem):
     """The toy with a wall: gap = 1 - x (length units); a step may overrun it by at most
     max_penetration."""

@@ -264,7 +264,9 @@ class Solver(_Section):
     """[solver]: Newton iteration and linear solver options (N, mm)."""
 
     section_name = "solver"
-    max_iterations: int = _f(20, "Newton iterations per increment before a cut-back", ("int", 1, 500))
+    max_iterations: int = _f(20, "Newton iterations per increment before a cut-back (up to twice as "
+                             "many while the residual falls steadily: docs/model.md 'Solution "
+                             "procedure')", ("int", 1, 500))
     rtol: float = _f(1e-8, "residual tolerance relative to the increment's first residual",
                      real(0, 1, True, True))
     atol: float = _f(1e-9, "N, absolute residual tolerance", _POSITIVE)

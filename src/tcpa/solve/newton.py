@@ -43,7 +43,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     state when converged.
 
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
-    <= utol (mm; rad for the reference rotation). With opts.refactor_ratio > 0 the factorised
+    <= utol (mm; rad for the reference rotation). At opts.max_iterations, an iteration whose
+    residual has fallen steadily (each of the last 5 iterations, by half over them) goes on, up
+    to twice as many. With opts.refactor_ratio > 0 the factorised
     tangent is kept while every iteration reduces the residual by at least that ratio
     (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
     assembled and factorised anew, and so it is while the problem's constraints are active
@@ -65,7 +67,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         return state, status
     current = state
     best = None  #: (residual norm, state, evaluation) of the best iterate so far
-    for it in range(1, opts.max_iterations + 1):
+    limit = opts.max_iterations
+    it = 0
+    while it < limit:
+        it += 1
         status.iterations = it
         timings.iterations += 1
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
@@ -135,7 +140,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
             status.converged = True
             status.evaluation = ev_t
             return current, status
-    status.message = (f"not converged in {opts.max_iterations} iterations "
+        if it == limit == opts.max_iterations and _progressing(status.residuals):
+            limit = 2 * opts.max_iterations  # steady progress: finish it rather than cut back
+    status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)
 
@@ -155,6 +162,14 @@ def _stalled(state, status: NewtonStatus, best, opts: Solver, accept: bool):
                               f"the force level {level:.3g} N ({status.message})")
             return trial, status
     return state, status
+
+
+def _progressing(residuals: list[float], span: int = 5) -> bool:
+    """Whether the residual fell at each of the last `span` iterations and by half over them:
+    Newton converging slowly but steadily (a closing coil's contact points settling one after
+    another), which a cut-back would restart from the increment's beginning."""
+    r = residuals[-span - 1:]
+    return len(r) == span + 1 and all(b < a for a, b in zip(r, r[1:])) and r[-1] <= 0.5 * r[0]
 
 
 def _cycling(residuals: list[float], rel: float = 1e-3) -> bool:

@@ -151,7 +151,7 @@ class Structure:
         self.nodes = nodes
         self.gradient_split = gradient_split
         #: whether the tangent is symmetric (not with CalculiX's thermal kinematics or friction)
-        self.symmetric = not gradient_split and (contact is None or getattr(contact, "friction", 0.0) == 0.0)
+        self.symmetric = not gradient_split and (contact is None or contact.friction == 0.0)
         self.blocks = blocks
         n = len(nodes)
         self.n_nodes = n
@@ -273,7 +273,7 @@ class Structure:
     def commit(self, state: State) -> State:
         """The converged state with its contact's friction anchors renewed (tcpa.fem.contact.
         Contact.commit); the state itself without friction."""
-        if self.contact is None or getattr(self.contact, "friction", 0.0) == 0.0:
+        if self.contact is None or self.contact.friction == 0.0:
             return state
         new = state.copy()
         new.history = self.contact.commit(self.nodes + state.u, state.history)

@@ -54,7 +54,7 @@ class Equilibrium:
     def conservative(self) -> bool:
         """Whether the residual is the energy's gradient: not with friction between the turns."""
         contact = self.structure.contact
-        return contact is None or getattr(contact, "friction", 0.0) == 0.0
+        return contact is None or contact.friction == 0.0
 
     @property
     def active_gap(self) -> float:
@@ -107,7 +107,7 @@ class SolidModel:
         if not contact:
             return ()
         return ("contact_force", "contact_points", "min_gap") + \
-            (("friction_force",) if getattr(contact, "friction", 0.0) > 0 else ())
+            (("friction_force",) if contact.friction > 0 else ())
 
     @property
     def field_names(self) -> tuple[str, ...]:
@@ -132,7 +132,7 @@ class SolidModel:
         near = cs.gap[np.isfinite(cs.gap)]
         columns = dict(contact_force=contact.total_force(cs), contact_points=float((cs.gap < 0).sum()),
                        min_gap=float(near.min()) if len(near) else math.nan)
-        if getattr(contact, "friction", 0.0) > 0:
+        if contact.friction > 0:
             columns["friction_force"] = contact.friction_force(cs)
         gap_n, p_n = contact.nodal_fields(cs, len(self.mesh.nodes))
         return columns, {"contact_gap": gap_n, "contact_pressure": p_n}

@@ -62,6 +62,8 @@ class ImageContactResult:
 class ImageContact:
     """Penalty contact of the cell's surface with its images (see the module docstring)."""
 
+    friction = 0.0  #: frictionless (config refuses contact.friction > 0 for the periodic cell)
+
     def __init__(self, contact: Contact, n_nodes: int, fraction: float, handedness: float,
                  pitch: float, segments: int):
         """contact: the penalty contact of the cell's surface (tcpa.fem.contact.Contact: its

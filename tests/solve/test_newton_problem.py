@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tcpa.solve.linear import LinearSolver
-from tcpa.solve.newton import Timings, newton
+from tcpa.solve.newton import Timings, _progressing, newton
 from tests.solve.toy import ToyEvaluation, ToyProblem, ToyState, toy_config
 
 
@@ -82,6 +82,37 @@ def test_steady_progress_at_the_iteration_limit_goes_on_and_creeping_does_not():
     _, status = _newton(Creeping(np.array([0.0])), [0.5], max_iterations=20)
     assert not status.converged and status.iterations == 20
     assert all(b < a for a, b in zip(status.residuals, status.residuals[1:]))
+
+
+class Uneven(Relaxed):
+    """A tangent alternately 2.5 times too soft (the step overshoots: the error grows 1.5-fold
+    and changes sign) and 5 % too stiff (the error falls 20-fold), as when contact points switch
+    on and off from one iteration to the next: the residual rises and falls, and falls."""
+
+    tangents = 0
+
+    def evaluate(self, state, want_tangent):
+        if want_tangent:
+            self.tangents += 1
+            self.factor = 0.4 if self.tangents % 2 else 1.05
+        return super().evaluate(state, want_tangent)
+
+
+def test_uneven_progress_at_the_iteration_limit_goes_on_and_a_stall_does_not():
+    # the residual is not monotone, so the steady rule does not apply; its last value is the
+    # lowest and far below the lowest before the last 5 iterations: Newton goes on and converges
+    new, status = _newton(Uneven(np.array([0.0])), [0.5], max_iterations=10, refactor_ratio=0.0,
+                          line_search=False)
+    r = status.residuals
+    assert any(b > a for a, b in zip(r, r[1:]))  # it does rise on the way
+    assert status.converged and 10 < status.iterations <= 20 and abs(new.x[0]) < 1e-8
+    # the rule itself: the coil's closing increment at 103 °C (its last 21 residuals, N) goes on;
+    # a residual back at an earlier low, or a new low not half the earlier one, does not
+    closing = [1.9, 1.5, 1.3, 1.2, 1.2, 1.2, 1.2, 1.1, 1.1, 1.1, 0.68, 0.33, 0.32, 0.22, 0.21,
+               0.20, 0.044, 0.11, 0.009, 0.04, 6.5e-4]
+    assert _progressing(closing)
+    assert not _progressing(closing[:-1] + [0.009])
+    assert not _progressing([1.0, 0.5, 0.3, 0.4, 0.35, 0.31, 0.33, 0.29])
 
 
 class Gapped(ToyProblem):

@@ -45,7 +45,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
     <= utol (mm; rad for the reference rotation). At opts.max_iterations, an iteration whose
     residual has fallen steadily (each of the last 5 iterations, by half over them) goes on, up
-    to twice as many. With opts.refactor_ratio > 0 the factorised
+    to twice as many; so does one whose last residual is its lowest and at most half the lowest
+    before those 5 (_progressing). With opts.refactor_ratio > 0 the factorised
     tangent is kept while every iteration reduces the residual by at least that ratio
     (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
     assembled and factorised anew, and so it is while the problem's constraints are active
@@ -165,11 +166,17 @@ def _stalled(state, status: NewtonStatus, best, opts: Solver, accept: bool):
 
 
 def _progressing(residuals: list[float], span: int = 5) -> bool:
-    """Whether the residual fell at each of the last `span` iterations and by half over them:
-    Newton converging slowly but steadily (a closing coil's contact points settling one after
-    another), which a cut-back would restart from the increment's beginning."""
+    """Whether Newton is converging, slowly or unevenly, rather than stuck: the residual fell at
+    each of the last `span` iterations and by half over them (a closing coil's contact points
+    settling one after another), or the last residual is the attempt's lowest and at most half
+    the lowest before the last `span` iterations (contact points switching on and off on the way
+    down). A cut-back would restart such an attempt from the increment's beginning."""
     r = residuals[-span - 1:]
-    return len(r) == span + 1 and all(b < a for a, b in zip(r, r[1:])) and r[-1] <= 0.5 * r[0]
+    steady = len(r) == span + 1 and all(b < a for a, b in zip(r, r[1:])) and r[-1] <= 0.5 * r[0]
+    earlier = residuals[:-span]
+    uneven = len(earlier) > 0 and residuals[-1] < min(residuals[:-1]) and \
+        residuals[-1] <= 0.5 * min(earlier)
+    return steady or uneven
 
 
 def _cycling(residuals: list[float], rel: float = 1e-3) -> bool:

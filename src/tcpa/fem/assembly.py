@@ -331,7 +331,10 @@ class Structure:
             cr = self.contact.evaluate(self.nodes + state.u, want_tangent, state.history)
             finite = cr.gap[np.isfinite(cr.gap)]
             min_gap = float(finite.min()) if len(finite) else np.inf
-            if want_tangent and len(cr.near_pairs):
+            if want_tangent and len(cr.sf) and len(np.setdiff1d(
+                    cr.sf * len(self.contact.surface.faces) + cr.mf, self._contact_keys)):
+                # an active pair outside the pattern: grow it to every pair near contact, so
+                # that the points about to touch need no new pattern (and analysis) of their own
                 self._ensure_contact_pattern(cr.near_pairs)
         r = np.zeros(self.n_dofs)
         r_slave = np.zeros(T.shape[0])

@@ -64,7 +64,8 @@ class ContactResult:
     gap: np.ndarray  #: (n_points,) mm, each slave point's gap (+inf where no master face is near;
     #: quad8/9: the blend-weighted mean of its faces' gaps)
     near_pairs: np.ndarray  #: (k, 2) (slave face, master face) with a gap below the search
-    #: distance (only evaluated with the tangent: they are for the sparse pattern)
+    #: distance (only evaluated with the tangent: they join the sparse pattern when a pair with
+    #: force is missing from it)
     pass_p: np.ndarray  #: (n_points,) MPa, one pass's pressure at each slave point, Σ_f ω_f p(g_f)
     point: np.ndarray  #: (na,) the slave point of each active pair (a point may pair with several
     #: faces where they blend)

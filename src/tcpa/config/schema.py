@@ -265,8 +265,8 @@ class Solver(_Section):
 
     section_name = "solver"
     max_iterations: int = _f(20, "Newton iterations per increment before a cut-back (up to twice as "
-                             "many while the residual falls steadily: docs/model.md 'Solution "
-                             "procedure')", ("int", 1, 500))
+                             "many while the residual is still falling, steadily or unevenly: "
+                             "docs/model.md 'Solution procedure')", ("int", 1, 500))
     rtol: float = _f(1e-8, "residual tolerance relative to the increment's first residual",
                      real(0, 1, True, True))
     atol: float = _f(1e-9, "N, absolute residual tolerance", _POSITIVE)

@@ -331,8 +331,8 @@ class Structure:
             cr = self.contact.evaluate(self.nodes + state.u, want_tangent, state.history)
             finite = cr.gap[np.isfinite(cr.gap)]
             min_gap = float(finite.min()) if len(finite) else np.inf
-            if want_tangent and len(cr.sf) and len(np.setdiff1d(
-                    cr.sf * len(self.contact.surface.faces) + cr.mf, self._contact_keys)):
+            keys = cr.sf * len(self.contact.surface.faces) + cr.mf  # the active pairs'
+            if want_tangent and len(np.setdiff1d(keys, self._contact_keys)):
                 # an active pair outside the pattern: grow it to every pair near contact, so
                 # that the points about to touch need no new pattern (and analysis) of their own
                 self._ensure_contact_pattern(cr.near_pairs)
@@ -350,7 +350,6 @@ class Structure:
                     self.rp_row_pos, data, r, r_slave)
         if cr is not None and len(cr.sf):
             F = self.contact.surface.faces
-            keys = cr.sf * len(F) + cr.mf
             rows = np.searchsorted(self._contact_keys, keys)
             if want_tangent:
                 pos, Kc = self._contact_pos[rows], cr.Ke

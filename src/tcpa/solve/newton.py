@@ -142,7 +142,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
             status.evaluation = ev_t
             return current, status
         if it == limit == opts.max_iterations and _progressing(status.residuals):
-            limit = 2 * opts.max_iterations  # steady progress: finish it rather than cut back
+            limit = 2 * opts.max_iterations  # still converging: finish it rather than cut back
     status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)

@@ -35,7 +35,8 @@ class LinearSolveError(RuntimeError):
 @lru_cache(maxsize=1)
 def _mkl_rt() -> str | None:
     """Path of MKL's runtime library from the installed `mkl` wheel's file list, or None.
-    pypardiso otherwise looks for it by a recursive glob under sys.prefix (0.6 s per solver)."""
+    pypardiso otherwise looks for it by a recursive glob under sys.prefix (0.6 s per solver, and
+    once more for the solver its package import makes)."""
     import importlib.metadata as md
 
     try:
@@ -68,11 +69,13 @@ class LinearSolver:
                 self.kind = "superlu"
         if kind == "pardiso":
             try:
-                from pypardiso import PyPardisoSolver
-
+                # before the import: pypardiso's package import makes a solver of its own, which
+                # without this variable globs sys.prefix for the library (0.6 s)
                 mkl_rt = _mkl_rt()
                 if "PYPARDISO_MKL_RT" not in os.environ and mkl_rt is not None:
                     os.environ["PYPARDISO_MKL_RT"] = mkl_rt
+                from pypardiso import PyPardisoSolver
+
                 self._pardiso = PyPardisoSolver(mtype=-2)
             except (ImportError, OSError):
                 self.kind = "superlu"

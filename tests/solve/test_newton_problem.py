@@ -187,3 +187,21 @@ def test_the_factorised_tangent_is_kept_only_while_the_same_constraints_are_acti
     assert same.factorizations == kept.factorizations and same.iterations == kept.iterations
     assert unknown.factorizations == unknown.iterations
     assert changing.factorizations == changing.iterations
+
+
+def test_new_tangents_can_go_through_the_increments_first_factors_by_gmres():
+    # full Newton (a new tangent every iteration) from x0 where the arctan's slope is far from
+    # the root's: with GMRES allowed everywhere, every tangent after the first is solved with
+    # through the first one's factors; the same root, one factorisation
+    target, x0 = np.array([1.0, -2.0]), [2.0, -1.2]
+    new0, plain = _newton(ToyProblem(target), x0, line_search=True)
+    new, st = _newton(ToyProblem(target), x0, line_search=True, krylov_min_gflop=0.0)
+    assert plain.converged and st.converged
+    assert new.x == pytest.approx(target, abs=1e-10) and new0.x == pytest.approx(target, abs=1e-10)
+    assert plain.factorizations == plain.iterations > 2
+    assert st.factorizations == 1 and st.krylov_iterations >= st.iterations - 1
+    assert st.iterations <= plain.iterations + 1
+    # below the flop threshold (SuperLU counts none), or with krylov_iterations = 0: factorised
+    for opts in ({}, {"krylov_min_gflop": 0.0, "krylov_iterations": 0}):
+        _, again = _newton(ToyProblem(target), x0, line_search=True, **opts)
+        assert again.factorizations == plain.factorizations and again.krylov_iterations == 0

@@ -275,6 +275,13 @@ class Solver(_Section):
     refactor_ratio: float = _f(0.3, "reuse the factorised tangent while each iteration cuts the residual "
                                "below this ratio (0 = full Newton, a new tangent every iteration)",
                                real(0, 1, hi_open=True))
+    krylov_iterations: int = _f(15, "where a new tangent is needed within an increment, first solve "
+                                "with it by GMRES preconditioned by the increment's factorised one, "
+                                "up to this many iterations (one linear solve each), and factorise "
+                                "only where that fails (0 = always factorise)", ("int", 0, 200))
+    krylov_min_gflop: float = _f(20.0, "GFlop: use krylov_iterations only where a factorisation costs at "
+                                 "least this (PARDISO's count, 0 = wherever; the default mesh's is "
+                                 "6.7, where factorising is cheaper than GMRES)", real(0))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
     stagnation_rtol: float = _f(1e-4, "accept an increment whose Newton iterations stall (the "
                                 "iteration limit or a two-state cycle, e.g. a contact point on a face "

@@ -156,6 +156,18 @@ class LinearSolver:
             raise LinearSolveError(f"PARDISO solve failed (error {err})")
         return x
 
+    @property
+    def factor_gflop(self) -> float | None:
+        """GFlop of the last factorisation, as PARDISO counts them (None for the other solvers)."""
+        if self.kind != "pardiso" or not self._analysed:
+            return None
+        return float(self._pardiso.iparm[18]) / 1e3
+
+    def precondition(self, b: np.ndarray) -> np.ndarray:
+        """One solve with the held factors, unrefined (a preconditioner's application; its time
+        is the caller's to count)."""
+        return self._pardiso_solve(b) if self.kind == "pardiso" else self._sol(b)
+
     def solve(self, b: np.ndarray, refine: int = 2) -> np.ndarray:
         """x = K⁻¹ b with the last factorisation, refined against the full K."""
         t0 = time.perf_counter()

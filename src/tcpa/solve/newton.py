@@ -22,6 +22,7 @@ class Timings:
     solve: float = 0.0
     iterations: int = 0
     factorizations: int = 0
+    krylov_iterations: int = 0  #: GMRES iterations standing in for factorisations
 
 
 @dataclass
@@ -34,6 +35,7 @@ class NewtonStatus:
     evaluation: Any = None  #: the problem's evaluation at the returned state, when converged
     stagnated: bool = False  #: converged by accepting a stalled residual (see accept_stagnation)
     accepted_residual: float | None = None  #: N, the residual of the iterate accepted so
+    krylov_iterations: int = 0  #: preconditioned GMRES iterations (one linear solve each)
 
 
 def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
@@ -51,7 +53,11 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     (modified Newton); otherwise (and whenever the ratio is missed) the consistent tangent is
     assembled and factorised anew, and so it is while the problem's constraints are active
     (a gap below problem.active_gap) unless the same ones are active (evaluation.active) as
-    where the kept tangent was formed.
+    where the kept tangent was formed. Where a new tangent is needed after the increment's first
+    factorisation, and that factorisation cost at least opts.krylov_min_gflop, the new tangent is
+    first solved with by GMRES (up to opts.krylov_iterations, preconditioned by the factors held)
+    and factorised only where GMRES does not reach KRYLOV_RTOL; the iterations that keep it
+    then use the factors held.
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
@@ -70,17 +76,31 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     best = None  #: (residual norm, state, evaluation) of the best iterate so far
     limit = opts.max_iterations
     it = 0
+    krylov = False  #: whether a new tangent is tried by GMRES on this call's factors first
     while it < limit:
         it += 1
         status.iterations = it
         timings.iterations += 1
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
+            du = None
             if data is not None:
-                solver.factorize(*problem.matrices(data))
-                status.factorizations += 1
-                timings.factorizations += 1
-            du = solver.solve(-r)
+                mats = problem.matrices(data)
+                if krylov:
+                    # the new tangent through the factors of this increment's earlier one
+                    tg = time.perf_counter()
+                    du, k = _gmres(mats[1], -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
+                    solver.timings["solve"] += time.perf_counter() - tg
+                    status.krylov_iterations += k
+                    timings.krylov_iterations += k
+                if du is None:
+                    solver.factorize(*mats)
+                    status.factorizations += 1
+                    timings.factorizations += 1
+                    krylov = (opts.krylov_iterations > 0
+                              and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
+            if du is None:
+                du = solver.solve(-r)
         except LinearSolveError as exc:
             status.message = str(exc)
             return state, status
@@ -217,3 +237,41 @@ def _limit_penetration(problem: Problem, current, du, gap, step, trial, ev_t):
 def _same(active, tangent_active) -> bool:
     """Whether two evaluations' active constraints are known and the same."""
     return active is not None and tangent_active is not None and np.array_equal(active, tangent_active)
+
+
+#: GMRES's tolerance (its residual against the right-hand side's norm) where it stands in for a
+#: factorisation: the step is then the exact Newton step's to about that fraction
+KRYLOV_RTOL = 1e-3
+
+
+def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
+    """(x, k): x with ‖b - A x‖ <= rtol ‖b‖ by right-preconditioned GMRES (x = M y, M one solve
+    with factors of an earlier matrix), k its iterations; (None, k) where max_iterations do not
+    reach rtol. Arnoldi with classical Gram-Schmidt run twice per vector (CGS2); the small
+    least-squares problem is solved anew each iteration (at most max_iterations columns)."""
+    beta = float(np.linalg.norm(b))
+    if beta == 0.0:
+        return np.zeros_like(b), 0
+    m = max_iterations
+    V = np.empty((m + 1, len(b)))
+    Z = np.empty((m, len(b)))
+    H = np.zeros((m + 1, m))
+    V[0] = b / beta
+    e1 = np.zeros(m + 1)
+    e1[0] = beta
+    for j in range(m):
+        Z[j] = precondition(V[j])
+        w = A @ Z[j]
+        for _ in range(2):
+            c = V[: j + 1] @ w
+            w -= c @ V[: j + 1]
+            H[: j + 1, j] += c
+        H[j + 1, j] = np.linalg.norm(w)
+        y, *_ = np.linalg.lstsq(H[: j + 2, : j + 1], e1[: j + 2], rcond=None)
+        res = float(np.linalg.norm(e1[: j + 2] - H[: j + 2, : j + 1] @ y))
+        if res <= rtol * beta:
+            return y @ Z[: j + 1], j + 1
+        if H[j + 1, j] <= 1e-14 * beta:
+            break
+        V[j + 1] = w / H[j + 1, j]
+    return None, j + 1

@@ -102,3 +102,25 @@ def test_a_dropped_solver_frees_its_factors():
         cycle()
     growth = _rss_mb() - before
     assert growth < factors, (factors, growth)  # four leaked factorisations would be 4 × factors
+
+
+def test_pardisos_flop_count_follows_a_new_pattern(tangent):
+    # the count that decides where GMRES may stand in for a factorisation (solver.krylov_min_gflop)
+    # is the present pattern's: a denser pattern, analysed by the same solver, counts more
+    upper, full, _ = tangent
+    ls = LinearSolver("pardiso")
+    if ls.kind != "pardiso":
+        pytest.skip("PARDISO not available")
+    assert ls.factor_gflop is None
+    ls.factorize(upper, full)
+    first = ls.factor_gflop
+    n = full.shape[0]
+    coupling = sp.random(n, n, density=2e-3, random_state=np.random.default_rng(1))
+    dense = (full + 1e-6 * (coupling + coupling.T) + sp.eye(n)).tocsr()
+    dense.sort_indices()
+    ls.factorize(sp.triu(dense).tocsr(), dense)
+    fresh = LinearSolver("pardiso")
+    fresh.factorize(sp.triu(dense).tocsr(), dense)
+    assert first > 0 and ls.factor_gflop > 1.5 * first
+    assert ls.factor_gflop == pytest.approx(fresh.factor_gflop)
+    assert LinearSolver("superlu").factor_gflop is None

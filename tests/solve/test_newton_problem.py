@@ -201,7 +201,28 @@ def test_new_tangents_can_go_through_the_increments_first_factors_by_gmres():
     assert plain.factorizations == plain.iterations > 2
     assert st.factorizations == 1 and st.krylov_iterations >= st.iterations - 1
     assert st.iterations <= plain.iterations + 1
+    # one GMRES iteration cannot follow both components' slopes: each new tangent is factorised
+    # after all, and the root is the same
+    new1, one = _newton(ToyProblem(target), x0, line_search=True, krylov_min_gflop=0.0,
+                        krylov_iterations=1)
+    assert one.converged and new1.x == pytest.approx(target, abs=1e-10)
+    assert one.krylov_iterations > 0 and one.factorizations > 1
     # below the flop threshold (SuperLU counts none), or with krylov_iterations = 0: factorised
     for opts in ({}, {"krylov_min_gflop": 0.0, "krylov_iterations": 0}):
         _, again = _newton(ToyProblem(target), x0, line_search=True, **opts)
         assert again.factorizations == plain.factorizations and again.krylov_iterations == 0
+
+
+def test_modified_newton_keeps_a_gmres_tangent_by_gmres():
+    # with the tangent kept while it cuts the residual by 0.3: where a new tangent went through
+    # GMRES (exact here, two components), the iterations that keep it solve with it by GMRES too,
+    # not with the older factors, so the iterates are those of the factorising run
+    target, x0 = np.array([1.0, -2.0]), [2.0, -1.2]
+    _, plain = _newton(ToyProblem(target), x0, line_search=True, refactor_ratio=0.3)
+    new, st = _newton(ToyProblem(target), x0, line_search=True, refactor_ratio=0.3,
+                      krylov_min_gflop=0.0)
+    assert plain.converged and st.converged and new.x == pytest.approx(target, abs=1e-10)
+    assert st.factorizations == 1 < plain.factorizations and st.krylov_iterations > 0
+    big = [k for k, r in enumerate(plain.residuals) if r > 1e-4]
+    assert len(big) >= 4
+    assert [st.residuals[k] for k in big] == pytest.approx([plain.residuals[k] for k in big], rel=1e-2)

@@ -96,6 +96,9 @@ class LinearSolver:
                 self._analysed = False
                 # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
                 self._pardiso.mtype = -2 if symmetric else 11
+                # MKL counts the factors' nonzeros and flops only where these are -1 on entry
+                # (as its defaults are, on the first call)
+                self._pardiso.iparm[17] = self._pardiso.iparm[18] = -1
             err = self._call(22 if self._analysed else 12, given.data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
@@ -158,7 +161,8 @@ class LinearSolver:
 
     @property
     def factor_gflop(self) -> float | None:
-        """GFlop of the last factorisation, as PARDISO counts them (None for the other solvers)."""
+        """GFlop of a factorisation on the present pattern, as PARDISO's analysis counts them
+        (None for the other solvers)."""
         if self.kind != "pardiso" or not self._analysed:
             return None
         return float(self._pardiso.iparm[18]) / 1e3

@@ -22,7 +22,7 @@ class Timings:
     solve: float = 0.0
     iterations: int = 0
     factorizations: int = 0
-    krylov_iterations: int = 0  #: GMRES iterations standing in for factorisations
+    krylov_iterations: int = 0  #: GMRES iterations (those that ended in a factorisation included)
 
 
 @dataclass
@@ -57,7 +57,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     factorisation, and that factorisation cost at least opts.krylov_min_gflop, the new tangent is
     first solved with by GMRES (up to opts.krylov_iterations, preconditioned by the factors held)
     and factorised only where GMRES does not reach KRYLOV_RTOL; the iterations that keep it
-    then use the factors held.
+    solve with it by GMRES too (so that the ratio and active-set rules judge the tangent in use).
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
@@ -77,6 +77,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     limit = opts.max_iterations
     it = 0
     krylov = False  #: whether a new tangent is tried by GMRES on this call's factors first
+    operator = None  #: the tangent in use where GMRES applies it (None: the factorised one)
+    kept = None  #: the tangent data in use
     while it < limit:
         it += 1
         status.iterations = it
@@ -86,19 +88,27 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
             du = None
             if data is not None:
                 mats = problem.matrices(data)
-                if krylov:
-                    # the new tangent through the factors of this increment's earlier one
-                    tg = time.perf_counter()
-                    du, k = _gmres(mats[1], -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
-                    solver.timings["solve"] += time.perf_counter() - tg
-                    status.krylov_iterations += k
-                    timings.krylov_iterations += k
-                if du is None:
-                    solver.factorize(*mats)
-                    status.factorizations += 1
-                    timings.factorizations += 1
-                    krylov = (opts.krylov_iterations > 0
-                              and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
+                operator = mats[1] if krylov else None
+            if operator is not None:
+                # the tangent in use through the factors of this increment's earlier one
+                tg = time.perf_counter()
+                du, k = _gmres(operator, -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
+                solver.timings["solve"] += time.perf_counter() - tg
+                status.krylov_iterations += k
+                timings.krylov_iterations += k
+                if du is None:  # GMRES did not converge: factorise this tangent after all
+                    operator = None
+                    if data is None:
+                        mats = problem.matrices(kept)
+                    data = kept if data is None else data
+            if du is None and data is not None:
+                solver.factorize(*mats)
+                status.factorizations += 1
+                timings.factorizations += 1
+                krylov = (opts.krylov_iterations > 0
+                          and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
+            if data is not None:
+                kept = data
             if du is None:
                 du = solver.solve(-r)
         except LinearSolveError as exc:
@@ -252,6 +262,8 @@ def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
     beta = float(np.linalg.norm(b))
     if beta == 0.0:
         return np.zeros_like(b), 0
+    if max_iterations < 1:
+        return None, 0
     m = max_iterations
     V = np.empty((m + 1, len(b)))
     Z = np.empty((m, len(b)))
@@ -267,11 +279,13 @@ def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
             w -= c @ V[: j + 1]
             H[: j + 1, j] += c
         H[j + 1, j] = np.linalg.norm(w)
+        if not np.all(np.isfinite(H[: j + 2, j])):  # a non-finite tangent or solve: factorise
+            return None, j + 1
         y, *_ = np.linalg.lstsq(H[: j + 2, : j + 1], e1[: j + 2], rcond=None)
         res = float(np.linalg.norm(e1[: j + 2] - H[: j + 2, : j + 1] @ y))
         if res <= rtol * beta:
             return y @ Z[: j + 1], j + 1
-        if H[j + 1, j] <= 1e-14 * beta:
+        if H[j + 1, j] <= 1e-14 * float(np.linalg.norm(H[: j + 2, j])):  # breakdown
             break
         V[j + 1] = w / H[j + 1, j]
     return None, j + 1

@@ -77,38 +77,33 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     limit = opts.max_iterations
     it = 0
     krylov = False  #: whether a new tangent is tried by GMRES on this call's factors first
-    operator = None  #: the tangent in use where GMRES applies it (None: the factorised one)
-    kept = None  #: the tangent data in use
+    in_use = None  #: (upper or None, full) matrices of the tangent in use
+    by_gmres = False  #: whether it is applied by GMRES (else: it is the factorised one)
     while it < limit:
         it += 1
         status.iterations = it
         timings.iterations += 1
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
+            factorise = False
+            if data is not None:  # a new tangent: GMRES on this call's factors, or factorised
+                in_use, by_gmres = problem.matrices(data), krylov
+                factorise = not krylov
             du = None
-            if data is not None:
-                mats = problem.matrices(data)
-                operator = mats[1] if krylov else None
-            if operator is not None:
-                # the tangent in use through the factors of this increment's earlier one
+            if by_gmres:
                 tg = time.perf_counter()
-                du, k = _gmres(operator, -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
+                du, k = _gmres(in_use[1], -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
                 solver.timings["solve"] += time.perf_counter() - tg
                 status.krylov_iterations += k
                 timings.krylov_iterations += k
-                if du is None:  # GMRES did not converge: factorise this tangent after all
-                    operator = None
-                    if data is None:
-                        mats = problem.matrices(kept)
-                    data = kept if data is None else data
-            if du is None and data is not None:
-                solver.factorize(*mats)
+                if du is None:  # GMRES did not converge: factorise the tangent in use after all
+                    by_gmres, factorise = False, True
+            if factorise:
+                solver.factorize(*in_use)
                 status.factorizations += 1
                 timings.factorizations += 1
                 krylov = (opts.krylov_iterations > 0
                           and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
-            if data is not None:
-                kept = data
             if du is None:
                 du = solver.solve(-r)
         except LinearSolveError as exc:

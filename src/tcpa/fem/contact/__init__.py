@@ -7,7 +7,8 @@ signed gap taken along the master's outward normal; points with a gap below the 
 carry a penalty pressure, whose force and (complex-step) tangent go to the two faces' nodes.
 
     surface      ContactSurface, outer_surface: the faces, their slave points, exclusion data
-    search       candidate (slave point, master face) pairs: k-d tree of face centres
+    search       candidate (slave point, master face) pairs: k-d tree of face centres, kept
+                 between evaluations as a Verlet list (CandidateList)
     projection   closest point and gap (numba)
     law          the smoothed penalty law, the quadrilateral faces' blending weights (numba)
     pairing      which candidates carry a point: blended quad faces, nearest tri6 face

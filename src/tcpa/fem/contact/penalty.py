@@ -25,7 +25,7 @@ from ..elements import TRI6
 from ._kernels import pair_forces
 from .pairing import blended_faces, nearest_face
 from .projection import project_candidates
-from .search import candidates
+from .search import CandidateList
 from .surface import CapPoints, ContactSurface
 
 __all__ = ["Anchors", "Contact", "ContactResult"]
@@ -110,6 +110,12 @@ class Contact:
             self.slave_faces = np.vstack([s.faces, self.caps.faces])
             self.slave_phi = np.vstack([s.phi, self.caps.phi])
             self.pt_weight = np.concatenate([s.weight.ravel(), self.caps.weight])
+        # the candidates are searched afresh only once the faces have moved by a sixth of the
+        # search distance (CandidateList; the same candidates as a search at every evaluation)
+        self._candidates = CandidateList(
+            s, exclusion, search, search, nf * nq, float(np.abs(self.slave_phi).sum(axis=1).max()),
+            None if self.caps is None else self.caps.faces, None if self.caps is None else self.caps.arc,
+            None if self.caps is None else self.caps.body)
 
     def slave_points(self, x: np.ndarray) -> np.ndarray:
         """(nf·nq + caps, 3) current slave point positions (mm)."""
@@ -125,10 +131,7 @@ class Contact:
         s = self.surface
         F = s.faces
         pts = self.slave_points(x)
-        caps = self.caps
-        cand_pt, cand_face = candidates(s, x, pts, self.exclusion, self.search,
-                                        None if caps is None else caps.arc,
-                                        None if caps is None else caps.body)
+        cand_pt, cand_face = self._candidates(x, pts)
         pass_p = np.zeros(len(pts))
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]

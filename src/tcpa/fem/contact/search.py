@@ -1,14 +1,18 @@
 """Candidate (slave point, master face) pairs of a state (docs/model.md, "Contact between turns":
 Search).
 
-A k-d tree of the faces' current centres (rebuilt at every evaluation: the search follows the
-deformation) gives the face pairs whose bounding spheres come within the search distance, in both
+A k-d tree of the faces' current centres gives the face pairs whose bounding spheres come
+within the search distance, in both
 orders (every face is slave and master), less the pairs on one fiber closer than `exclusion` (mm
 of arc length), so that a face does not contact its neighbours. Every slave point of the slave
 face is then a candidate for the master face where it lies within the face's reach.
 `cross_candidates` does the same between a slave surface and a separate set of master faces (the
 periodic cell against its images), with no exclusion. The end caps' slave points, when given,
 are candidates for the surface's faces within their reach, with the exclusion.
+
+`CandidateList` keeps a search, widened by a skin, between evaluations (a Verlet list): it is
+searched afresh only once a node of the faces has moved by a sixth of the skin, and at each use
+gives exactly the candidates a fresh search would.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from scipy.spatial import cKDTree
 from ..elements import TRI6
 from .surface import ContactSurface
 
-__all__ = ["candidates", "cross_candidates"]
+__all__ = ["CandidateList", "candidates", "cross_candidates"]
 
 
 def _face_boxes(xf: np.ndarray, kind: int):
@@ -61,30 +65,104 @@ def _reach_mask(cand_pt, cand_face, pts, centre, extent, nc, bulge, search):
     """_in_reach's test, candidate by candidate."""
     keep = np.empty(len(cand_pt), dtype=np.bool_)
     for c in range(len(cand_pt)):
-        p, f = cand_pt[c], cand_face[c]
-        d0 = pts[p, 0] - centre[f, 0]
-        d1 = pts[p, 1] - centre[f, 1]
-        d2 = pts[p, 2] - centre[f, 2]
-        keep[c] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[f] + search and \
-            abs(d0 * nc[f, 0] + d1 * nc[f, 1] + d2 * nc[f, 2]) <= bulge[f] + search
+        keep[c] = _reaches(pts, cand_pt[c], cand_face[c], centre, extent, nc, bulge, search)
+    return keep
+
+
+@njit(cache=True)
+def _reaches(pts, p, f, centre, extent, nc, bulge, search):
+    d0 = pts[p, 0] - centre[f, 0]
+    d1 = pts[p, 1] - centre[f, 1]
+    d2 = pts[p, 2] - centre[f, 2]
+    return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[f] + search and \
+        abs(d0 * nc[f, 0] + d1 * nc[f, 1] + d2 * nc[f, 2]) <= bulge[f] + search
+
+
+@njit(cache=True)
+def _listed_mask(cand_pt, cand_face, cand_sface, pts, centre, extent, nc, bulge, search):
+    """The fresh search's tests at the present positions on a list's candidates: the slave face's
+    bounding sphere within `search` of the master's (surface points; cand_sface -1: an end cap's
+    point, which has none) and the point within the master face's reach."""
+    keep = np.empty(len(cand_pt), dtype=np.bool_)
+    for c in range(len(cand_pt)):
+        f, a = cand_face[c], cand_sface[c]
+        ok = True
+        if a >= 0:
+            d0 = centre[a, 0] - centre[f, 0]
+            d1 = centre[a, 1] - centre[f, 1]
+            d2 = centre[a, 2] - centre[f, 2]
+            ok = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[a] + extent[f] + search
+        keep[c] = ok and _reaches(pts, cand_pt[c], f, centre, extent, nc, bulge, search)
     return keep
 
 
 def candidates(surface: ContactSurface, x: np.ndarray, pts: np.ndarray, exclusion: float,
                search: float, cap_arc: np.ndarray | None = None,
-               cap_body: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(cand_pt, cand_face): slave point (index into pts: the surface's nf·nq points, then any
-    end-cap points, (np, 3) mm) and master face of each candidate at nodal positions x (n, 3) mm;
-    exclusion, search: mm (Contact); cap_arc, cap_body: (k,) the last k points' arc-length
-    coordinates (mm) and fibers (the end caps', _cap_candidates), or None."""
+               cap_body: np.ndarray | None = None, plane: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(cand_pt, cand_face), sorted by point, then face: slave point (index into pts: the
+    surface's nf·nq points, then any end-cap points, (np, 3) mm) and master face of each
+    candidate at nodal positions x (n, 3) mm; exclusion, search: mm (Contact); cap_arc, cap_body:
+    (k,) the last k points' arc-length coordinates (mm) and fibers (the end caps',
+    _cap_candidates), or None; plane: False leaves out the test against the master's mean plane
+    (for a CandidateList, which applies it at each use)."""
     s = surface
     box = _face_boxes(x[s.faces], s.kind)
+    if not plane:
+        box = (box[0], box[1], box[2], np.full(len(box[3]), np.inf))
     cand_pt, cand_face = _face_candidates(s, box, pts, exclusion, search)
-    if cap_arc is None or not len(cap_arc):
-        return cand_pt, cand_face
-    first = len(pts) - len(cap_arc)
-    cap_pt, cap_face = _cap_candidates(s, box, pts[first:], cap_arc, cap_body, exclusion, search)
-    return np.concatenate([cand_pt, cap_pt + first]), np.concatenate([cand_face, cap_face])
+    if cap_arc is not None and len(cap_arc):
+        first = len(pts) - len(cap_arc)
+        cap_pt, cap_face = _cap_candidates(s, box, pts[first:], cap_arc, cap_body, exclusion, search)
+        cand_pt, cand_face = np.concatenate([cand_pt, cap_pt + first]), np.concatenate([cand_face, cap_face])
+    order = np.lexsort((cand_face, cand_pt))
+    return cand_pt[order], cand_face[order]
+
+
+class CandidateList:
+    """`candidates` kept between evaluations (a Verlet list): built with the search distance
+    widened by `skin` (mm) and reused while no node of the faces has moved by more than
+    skin / 6 since, each use applying the fresh search's own tests at the present positions, so
+    that it gives exactly the candidates (and order) a fresh search would.
+
+    Why skin / 6 suffices: with every node moved by at most d, a face's centre moves by at most d
+    and its extent changes by at most 2d, and a slave point Σ φ_a x_a moves by at most Λ d, Λ =
+    max Σ |φ_a| (3 at the centre of a quad8 face, `lebesgue`); two faces' spheres within
+    `search` now were within search + 6d then, and a point within a face's reach now was within
+    its sphere widened by (Λ + 3) d then. The list's build leaves out the mean-plane test (a
+    face's normal can turn), which each use applies."""
+
+    def __init__(self, surface: ContactSurface, exclusion: float, search: float, skin: float,
+                 n_surface_points: int, lebesgue: float, cap_faces: np.ndarray | None = None,
+                 cap_arc: np.ndarray | None = None, cap_body: np.ndarray | None = None):
+        """n_surface_points: the surface's nf·nq slave points (those after them are the caps',
+        on cap_faces (k, nfn)); lebesgue: Λ over all slave points."""
+        self.surface, self.exclusion, self.search, self.skin = surface, exclusion, search, skin
+        self.cap_arc, self.cap_body = cap_arc, cap_body
+        self.nq = surface.weight.shape[1]
+        self.n_surface_points = n_surface_points
+        nodes = [surface.faces.ravel()] + ([] if cap_faces is None else [cap_faces.ravel()])
+        self.nodes = np.unique(np.concatenate(nodes))
+        self.limit = skin / max(6.0, lebesgue + 3.0)  #: mm, the motion up to which it is reused
+        self._x0 = None
+        self._pt = self._face = self._sface = None
+        self.builds = 0  #: how often it was built (a fresh search)
+        self.uses = 0
+
+    def __call__(self, x: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(cand_pt, cand_face) at nodal positions x (n, 3) mm with slave points pts (np, 3) mm,
+        as `candidates` gives them."""
+        xs = x[self.nodes]
+        if self._x0 is None or float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max(initial=0.0)) > self.limit:
+            pt, face = candidates(self.surface, x, pts, self.exclusion, self.search + self.skin,
+                                  self.cap_arc, self.cap_body, plane=False)
+            self._x0 = xs.copy()
+            self._pt, self._face = pt, face
+            self._sface = np.where(pt < self.n_surface_points, pt // self.nq, -1)
+            self.builds += 1
+        self.uses += 1
+        centre, extent, nc, bulge = _face_boxes(x[self.surface.faces], self.surface.kind)
+        keep = _listed_mask(self._pt, self._face, self._sface, pts, centre, extent, nc, bulge, self.search)
+        return self._pt[keep], self._face[keep]
 
 
 def _face_candidates(s: ContactSurface, box, pts: np.ndarray, exclusion: float, search: float):

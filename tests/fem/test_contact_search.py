@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from tcpa.fem.contact import Contact
+from tcpa.fem.contact import Contact, outer_surface
 from tcpa.fem.contact.search import candidates
+from tcpa.fem.contact.surface import end_caps
+from tcpa.fem.elements import TRI6
+from tcpa.geometry import Helix
+from tcpa.mesh import tet_mesh
 
 from .test_contact import _t_junction, two_fibers
 
@@ -57,11 +62,40 @@ def test_the_kept_list_of_end_cap_points_gives_a_fresh_searchs_candidates():
     assert c._candidates.builds == 1
 
 
-def test_without_the_motion_rule_the_kept_list_would_miss_candidates():
-    # the check above can fail: a list kept through larger motions gives other candidates
+def test_the_kept_list_of_a_tet_meshs_tri6_faces_gives_a_fresh_searchs_candidates():
+    h = Helix(1.68, 1.03, 1, 2)  # one turn, 30 µm between the turns' surfaces
+    m = tet_mesh(h, 0.5, 2, 0.0, 8, 1, 8)
+    ends = np.concatenate([m.node_groups["top"], m.node_groups["bottom"]])
+    arc = m.node_param * h.speed
+    surf = outer_surface(m.nodes, m.blocks, ends, arc)
+    assert surf.kind == TRI6
+    caps = end_caps(m.nodes, m.blocks, ends, arc, surf.faces.shape[1])
+    c = Contact(surf, 1e4, exclusion=3.0, search=0.1, smoothing=1e-3, caps=caps)
+    c._candidates(m.nodes, c.slave_points(m.nodes))
+    assert len(c._candidates._pt) > len(_fresh(c, m.nodes)[0]) > 0
+    rng = np.random.default_rng(0)
+    assert _walk(c, m.nodes, rng, 0.99 * c._candidates.limit * rng.random(20)) == 0
+    assert c._candidates.builds == 1
+
+
+def test_a_list_kept_through_ten_times_the_motion_would_miss_candidates():
+    # the checks above can fail: kept while the faces move by up to ten times the limit, the list
+    # gives other candidates than a fresh search
     nodes, surf = two_fibers(1.02, around=8, layers=1)
     c = Contact(surf, 1e4, exclusion=1e9, search=0.05, smoothing=1e-3)
     c._candidates(nodes, c.slave_points(nodes))
-    c._candidates.limit = np.inf
+    limit = c._candidates.limit
+    c._candidates.limit = 10 * limit
     rng = np.random.default_rng(7)
-    assert _walk(c, nodes, rng, np.full(10, 0.1)) > 0
+    assert _walk(c, nodes, rng, 9.9 * limit * np.ones(20)) > 0
+    assert c._candidates.builds == 1
+
+
+def test_non_finite_positions_are_searched_afresh_and_refused():
+    nodes, surf = two_fibers(1.02, around=8, layers=1)
+    c = Contact(surf, 1e4, exclusion=1e9, search=0.05, smoothing=1e-3)
+    c._candidates(nodes, c.slave_points(nodes))
+    x = nodes.copy()
+    x[surf.faces[0, 0]] = np.nan
+    with pytest.raises(ValueError):
+        c._candidates(x, c.slave_points(x))

@@ -152,7 +152,8 @@ class CandidateList:
         """(cand_pt, cand_face) at nodal positions x (n, 3) mm with slave points pts (np, 3) mm,
         as `candidates` gives them."""
         xs = x[self.nodes]
-        if self._x0 is None or float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max(initial=0.0)) > self.limit:
+        moved = float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max(initial=0.0)) if self._x0 is not None else np.inf
+        if not moved <= self.limit:  # NaN positions too: searched afresh, which refuses them
             pt, face = candidates(self.surface, x, pts, self.exclusion, self.search + self.skin,
                                   self.cap_arc, self.cap_body, plane=False)
             self._x0 = xs.copy()

@@ -112,10 +112,7 @@ class Contact:
             self.pt_weight = np.concatenate([s.weight.ravel(), self.caps.weight])
         # the candidates are searched afresh only once the faces have moved by a sixth of the
         # search distance (CandidateList; the same candidates as a search at every evaluation)
-        self._candidates = CandidateList(
-            s, exclusion, search, search, nf * nq, float(np.abs(self.slave_phi).sum(axis=1).max()),
-            None if self.caps is None else self.caps.faces, None if self.caps is None else self.caps.arc,
-            None if self.caps is None else self.caps.body)
+        self._candidates = CandidateList(s, self.caps, exclusion, search, skin=search)
 
     def slave_points(self, x: np.ndarray) -> np.ndarray:
         """(nf·nq + caps, 3) current slave point positions (mm)."""

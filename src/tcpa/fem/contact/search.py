@@ -22,7 +22,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..elements import TRI6
-from .surface import ContactSurface
+from .surface import CapPoints, ContactSurface
 
 __all__ = ["CandidateList", "candidates", "cross_candidates"]
 
@@ -79,6 +79,24 @@ def _reaches(pts, p, f, centre, extent, nc, bulge, search):
 
 
 @njit(cache=True)
+def _spheres_meet(centre, extent, a, b, search):
+    """Whether faces a and b's bounding spheres come within `search` of each other."""
+    d0 = centre[a, 0] - centre[b, 0]
+    d1 = centre[a, 1] - centre[b, 1]
+    d2 = centre[a, 2] - centre[b, 2]
+    return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[a] + extent[b] + search
+
+
+@njit(cache=True)
+def _meet_mask(a, b, centre, extent, search):
+    """_spheres_meet, pair by pair."""
+    keep = np.empty(len(a), dtype=np.bool_)
+    for k in range(len(a)):
+        keep[k] = _spheres_meet(centre, extent, a[k], b[k], search)
+    return keep
+
+
+@njit(cache=True)
 def _listed_mask(cand_pt, cand_face, cand_sface, pts, centre, extent, nc, bulge, search):
     """The fresh search's tests at the present positions on a list's candidates: the slave face's
     bounding sphere within `search` of the master's (surface points; cand_sface -1: an end cap's
@@ -86,13 +104,8 @@ def _listed_mask(cand_pt, cand_face, cand_sface, pts, centre, extent, nc, bulge,
     keep = np.empty(len(cand_pt), dtype=np.bool_)
     for c in range(len(cand_pt)):
         f, a = cand_face[c], cand_sface[c]
-        ok = True
-        if a >= 0:
-            d0 = centre[a, 0] - centre[f, 0]
-            d1 = centre[a, 1] - centre[f, 1]
-            d2 = centre[a, 2] - centre[f, 2]
-            ok = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) <= extent[a] + extent[f] + search
-        keep[c] = ok and _reaches(pts, cand_pt[c], f, centre, extent, nc, bulge, search)
+        keep[c] = (a < 0 or _spheres_meet(centre, extent, a, f, search)) and \
+            _reaches(pts, cand_pt[c], f, centre, extent, nc, bulge, search)
     return keep
 
 
@@ -131,17 +144,20 @@ class CandidateList:
     its sphere widened by (Λ + 3) d then. The list's build leaves out the mean-plane test (a
     face's normal can turn), which each use applies."""
 
-    def __init__(self, surface: ContactSurface, exclusion: float, search: float, skin: float,
-                 n_surface_points: int, lebesgue: float, cap_faces: np.ndarray | None = None,
-                 cap_arc: np.ndarray | None = None, cap_body: np.ndarray | None = None):
-        """n_surface_points: the surface's nf·nq slave points (those after them are the caps',
-        on cap_faces (k, nfn)); lebesgue: Λ over all slave points."""
+    def __init__(self, surface: ContactSurface, caps: CapPoints | None, exclusion: float,
+                 search: float, skin: float):
+        """The slave points are the surface's nf·nq, then the caps' (None: none); exclusion,
+        search: mm (Contact)."""
         self.surface, self.exclusion, self.search, self.skin = surface, exclusion, search, skin
-        self.cap_arc, self.cap_body = cap_arc, cap_body
+        self.cap_arc, self.cap_body = (None, None) if caps is None else (caps.arc, caps.body)
         self.nq = surface.weight.shape[1]
-        self.n_surface_points = n_surface_points
-        nodes = [surface.faces.ravel()] + ([] if cap_faces is None else [cap_faces.ravel()])
-        self.nodes = np.unique(np.concatenate(nodes))
+        self.n_surface_points = surface.weight.size
+        phi, faces = [surface.phi], [surface.faces.ravel()]
+        if caps is not None:
+            phi.append(caps.phi)
+            faces.append(caps.faces.ravel())
+        self.nodes = np.unique(np.concatenate(faces))  #: the nodes whose motion is watched
+        lebesgue = float(np.abs(np.vstack(phi)).sum(axis=1).max())  # Λ over all slave points
         self.limit = skin / max(6.0, lebesgue + 3.0)  #: mm, the motion up to which it is reused
         self._x0 = None
         self._pt = self._face = self._sface = None
@@ -152,7 +168,7 @@ class CandidateList:
         """(cand_pt, cand_face) at nodal positions x (n, 3) mm with slave points pts (np, 3) mm,
         as `candidates` gives them."""
         xs = x[self.nodes]
-        moved = float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max(initial=0.0)) if self._x0 is not None else np.inf
+        moved = np.inf if self._x0 is None else float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max())
         if not moved <= self.limit:  # NaN positions too: searched afresh, which refuses them
             pt, face = candidates(self.surface, x, pts, self.exclusion, self.search + self.skin,
                                   self.cap_arc, self.cap_body, plane=False)
@@ -172,7 +188,7 @@ def _face_candidates(s: ContactSurface, box, pts: np.ndarray, exclusion: float, 
     pairs = cKDTree(centre).query_pairs(2.0 * extent.max() + search, output_type="ndarray")
     pairs = np.vstack([pairs, pairs[:, ::-1]]) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
     a, b = pairs[:, 0], pairs[:, 1]
-    within = np.linalg.norm(centre[a] - centre[b], axis=1) <= extent[a] + extent[b] + search
+    within = _meet_mask(a, b, centre, extent, search)
     keep = within & ((s.body[a] != s.body[b]) | (np.abs(s.arc[a] - s.arc[b]) > exclusion))
     return _within_reach(pairs[keep], s.weight.shape[1], pts, box, search)
 

@@ -7,6 +7,7 @@ paper's parametric coil closes by 140 °C under each thermal-strain convention.
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
     python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper --friction 0]
     python bench/contact.py cycle [--friction 0.3 --per-turn 8]
+    python bench/contact.py tangent [--around 64 --friction 0] [--repeat 20]
 
 Prints its figures and the machine's core count.
 """
@@ -193,12 +194,51 @@ def compression(args) -> None:
     print(f"wall {time.perf_counter() - t0:.1f} s")
 
 
+def tangent(args) -> None:
+    """The pair kernels' cost on two straight fibers (hex20, d = 1 mm, 1 mm long) pressed 15 µm
+    into each other: one contact evaluation with forces only and with forces and tangents, the
+    shortest of --repeat, on all cores (numba threads)."""
+    from tcpa.fem.contact import Contact, outer_surface
+    from tcpa.mesh import ElementBlock, swept_mesh
+    from tcpa.geometry import Straight
+
+    m = swept_mesh(Straight(1.0), 0.5, 2, 0.0, args.around, 1, 4, "hex20")
+    n1 = len(m.nodes)
+    nodes = np.vstack([m.nodes, m.nodes + [0.985, 0.0, 0.0]])
+    blocks = [ElementBlock(b.kind, b.connectivity + k * n1, b.annulus, b.core)
+              for k in (0, 1) for b in m.blocks]
+    ends = np.concatenate([m.node_groups["top"], m.node_groups["bottom"]])
+    surf = outer_surface(nodes, blocks, np.concatenate([ends, ends + n1]),
+                         np.concatenate([m.node_param] * 2), np.repeat([0, 1], n1))
+    c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3, friction=args.friction)
+    history = None
+    if args.friction > 0:  # anchors where the points are, then slid 1 µm: some stick, some slip
+        history = c.commit(nodes, None)
+        nodes = nodes + np.where(np.arange(len(nodes))[:, None] < n1, 0.0, [0.0, 0.0, 1e-3])
+    for want in (False, True):
+        c.evaluate(nodes, want, history)  # compiled, candidates listed
+    best = {}
+    for want in (False, True):
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            r = c.evaluate(nodes, want, history)
+            times.append(time.perf_counter() - t0)
+        best[want] = min(times)
+    na = len(r.sf)
+    print(f"{na} active pairs (μ = {args.friction:g}), {r.Ke.shape[1]}x{r.Ke.shape[2]} per pair; "
+          f"evaluation {1e3 * best[False]:.2f} ms with forces, {1e3 * best[True]:.2f} ms with tangents: "
+          f"the tangents {1e6 * (best[True] - best[False]) / na:.1f} µs per pair")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression", "solid", "cycle"])
+    ap.add_argument("what", choices=["hertz", "cost", "closing", "compression", "solid", "cycle",
+                                       "tangent"])
     ap.add_argument("--turns", type=float, default=None, help="compression: 2.25, solid: 3")
     ap.add_argument("--end", default="paper", choices=["paper", "guided"])
-    ap.add_argument("--around", type=int, default=128)
+    ap.add_argument("--around", type=int, default=None, help="hertz: 128, tangent: 64")
+    ap.add_argument("--repeat", type=int, default=20, help="tangent: the shortest of this many")
     ap.add_argument("--rings", type=int, default=16)
     ap.add_argument("--grading", type=float, default=0.9, help="section grading towards the contact line")
     ap.add_argument("--loads", default="0.25,0.5,1,2", help="line loads, N/mm")
@@ -211,10 +251,12 @@ def main() -> None:
     if args.friction is None:
         args.friction = 0.3 if args.what == "cycle" else 0.0
     print(f"cores: {os.cpu_count()}")
+    if args.around is None:
+        args.around = 64 if args.what == "tangent" else 128
     if args.turns is None:
         args.turns = 3.0 if args.what == "solid" else 2.25
     {"hertz": hertz, "cost": cost, "closing": closing, "compression": compression,
-     "solid": solid, "cycle": cycle}[args.what](args)
+     "solid": solid, "cycle": cycle, "tangent": tangent}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["ElementType", "element_type", "reference_nodes", "QUAD8", "TRI6", "QUAD9", "FACE_KINDS",
-           "face_quadrature", "face_shape", "face_shape_into"]
+           "face_quadrature", "face_shape", "face_shape_into", "face_third_into"]
 
 # the contact surface's face kinds (integers: numba kernels branch on them) and their element types
 QUAD8, TRI6, QUAD9 = 0, 1, 2
@@ -241,3 +241,24 @@ def face_shape_into(kind, xi, eta, N, d, dd):
     dd[4, 1] = 4.0 + z
     dd[5, 1], dd[5, 2] = -4.0 + z, -8.0 + z
     return
+
+
+@njit(cache=True)
+def face_third_into(kind, xi, eta, ddd):
+    """Third derivatives of the face shape functions at (ξ, η) into ddd (n, 4: ξξξ, ξξη, ξηη,
+    ηηη), every entry written; the element types of face_shape_into (tri6 is quadratic: zero)."""
+    ddd[:, :] = 0.0
+    if kind == 0:
+        cs = ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0))
+        for i in range(4):
+            a, b = cs[i]
+            ddd[i, 1], ddd[i, 2] = 0.5 * b, 0.5 * a
+        ddd[4, 1], ddd[5, 2], ddd[6, 1], ddd[7, 2] = 1.0, -1.0, -1.0, 1.0
+    elif kind == 2:
+        dx = (xi - 0.5, -2 * xi, xi + 0.5)
+        dy = (eta - 0.5, -2 * eta, eta + 0.5)
+        ddq = (1.0, -2.0, 1.0)
+        ij = ((0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1))
+        for a in range(9):
+            i, j = ij[a]
+            ddd[a, 1], ddd[a, 2] = ddq[i] * dy[j], dx[i] * ddq[j]

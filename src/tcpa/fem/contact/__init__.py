@@ -4,7 +4,7 @@ regularised Coulomb friction (docs/model.md, "Contact between turns").
 Every outer face of the mesh (the end caps excepted) is both slave and master (two-pass). At each
 slave point the closest point on every candidate master face is found by Newton's method and the
 signed gap taken along the master's outward normal; points with a gap below the smoothing width
-carry a penalty pressure, whose force and (complex-step) tangent go to the two faces' nodes.
+carry a penalty pressure, whose force and (closed-form) tangent go to the two faces' nodes.
 
     surface      ContactSurface, outer_surface: the faces, their slave points, exclusion data
     search       candidate (slave point, master face) pairs: k-d tree of face centres, kept

@@ -10,8 +10,8 @@ A pair's energy is weighted by ω(ξ*, η*) = S(ξ*) S(η*), S the quintic smoot
 |ξ| <= 1 - β to 0 at |ξ| >= 1 + β with S(1 - t) + S(1 + t) = 1: on a regular grid of faces the
 weights of a point's faces sum to one, and the blended energy is C² across edges and corners.
 
-Both are numba-compiled and take float or complex arguments (the branch follows the real part),
-for the complex-step tangent.
+Both are numba-compiled and take float or complex arguments (the branch follows the real part);
+blend_curvature, S'', is float only (the pair tangent's blend terms).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["penalty_law", "blend_weight", "blend_weights"]
+__all__ = ["penalty_law", "blend_weight", "blend_curvature", "blend_weights"]
 
 
 @njit(cache=True)
@@ -52,6 +52,19 @@ def blend_weight(t, beta, lo_open, hi_open):
     u = (start + width - sg * t) / width
     return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), \
         -sg / width * 30.0 * u * u * (1.0 - u) * (1.0 - u)
+
+
+@njit(cache=True)
+def blend_curvature(t, beta, lo_open, hi_open):
+    """d²S/dt² of blend_weight's smoothstep at the face coordinate t (float)."""
+    sg = 1.0 if t >= 0.0 else -1.0
+    open_ = hi_open if sg > 0.0 else lo_open
+    a = abs(t)
+    start, width = (1.0, beta) if open_ else (1.0 - beta, 2.0 * beta)
+    if a <= start or a >= 1.0 + beta:
+        return 0.0
+    u = (start + width - sg * t) / width
+    return 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (width * width)
 
 
 @njit(cache=True)

@@ -4,8 +4,8 @@ turns": Search).
 For a slave point x_s and a master face x_m(ξ), Newton's method on the face's quadratic map finds
 the closest point ξ* ((x_s - x_m(ξ*)) · x_m,i = 0), and the signed gap is
 g = (x_s - x_m(ξ*)) · n(ξ*), n the master's outward unit normal. The kernels run in the
-coordinates' scalar type: complex for the complex-step tangent, the Newton iterations then
-converging the derivative too.
+coordinates' scalar type (float in the solver; complex works too, the Newton iterations then
+converging a complex-step derivative).
 """
 
 from __future__ import annotations

@@ -197,7 +197,10 @@ def compression(args) -> None:
 def tangent(args) -> None:
     """The pair kernels' cost on two straight fibers (hex20, d = 1 mm, 1 mm long) pressed 15 µm
     into each other: one contact evaluation with forces only and with forces and tangents, the
-    shortest of --repeat, on all cores (numba threads)."""
+    shortest of --repeat, on all cores (numba threads); the difference over the pairs is what a
+    pair's tangent costs (its kernel and the evaluation's tangent array). With friction the
+    fibers are anchored and then slid 3 µm along each other: the shallow points slip, the deep
+    ones stick."""
     from tcpa.fem.contact import Contact, outer_surface
     from tcpa.mesh import ElementBlock, swept_mesh
     from tcpa.geometry import Straight
@@ -212,9 +215,9 @@ def tangent(args) -> None:
                          np.concatenate([m.node_param] * 2), np.repeat([0, 1], n1))
     c = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3, friction=args.friction)
     history = None
-    if args.friction > 0:  # anchors where the points are, then slid 1 µm: some stick, some slip
+    if args.friction > 0:  # anchors where the points are, then slid 3 µm: some stick, some slip
         history = c.commit(nodes, None)
-        nodes = nodes + np.where(np.arange(len(nodes))[:, None] < n1, 0.0, [0.0, 0.0, 1e-3])
+        nodes = nodes + np.where(np.arange(len(nodes))[:, None] < n1, 0.0, [0.0, 0.0, 3e-3])
     for want in (False, True):
         c.evaluate(nodes, want, history)  # compiled, candidates listed
     best = {}
@@ -226,7 +229,8 @@ def tangent(args) -> None:
             times.append(time.perf_counter() - t0)
         best[want] = min(times)
     na = len(r.sf)
-    print(f"{na} active pairs (μ = {args.friction:g}), {r.Ke.shape[1]}x{r.Ke.shape[2]} per pair; "
+    slip = f", {int(r.slip.sum())} of them slipping" if args.friction > 0 else ""
+    print(f"{na} active pairs (μ = {args.friction:g}{slip}), {r.Ke.shape[1]}x{r.Ke.shape[2]} per pair; "
           f"evaluation {1e3 * best[False]:.2f} ms with forces, {1e3 * best[True]:.2f} ms with tangents: "
           f"the tangents {1e6 * (best[True] - best[False]) / na:.1f} µs per pair")
 

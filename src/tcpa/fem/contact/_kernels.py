@@ -238,18 +238,23 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
     tau = np.zeros(3)
     slip = False
     ngT = 0.0
+    th = np.zeros(3)  # in slip: g_T / |g_T|
     if fric:
-        gT[:] = out[0]
-        for b in range(nm):
-            gT -= Na[b] * xm_nodes[b]
+        for k in range(3):
+            gT[k] = out[0, k]
+            for b in range(nm):
+                gT[k] -= Na[b] * xm_nodes[b, k]
         for j in range(nd):
-            dgT[j] = out[1] * dxi[j, 0] + out[2] * dxi[j, 1]
+            for k in range(3):
+                dgT[j, k] = out[1, k] * dxi[j, 0] + out[2, k] * dxi[j, 1]
             dgT[j, comp[j]] += cN[j] - ca[j]
         q = _v3(gT, gT)
         lim = mu * pr
         slip = eps_t * eps_t * q > lim * lim
         ngT = np.sqrt(q)
-        tau[:] = (lim / ngT if slip else eps_t) * gT
+        for k in range(3):
+            tau[k] = (lim / ngT if slip else eps_t) * gT[k]
+            th[k] = gT[k] / ngT if slip else 0.0
     Phi1, Phi2 = -pr, -dpr  # Φ', Φ''
     dR = np.empty(2)
     for j in range(nd):
@@ -276,7 +281,6 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
             if fric:
                 # Δτ: stick ε_T Δg_T; slip μ p' Δg t + (μ p / |g_T|) (I - t tᵀ) Δg_T
                 if slip:
-                    th = gT / ngT
                     s1 = (mu * dpr * dg[l]) * (_v3(th, dgT[j]))
                     s2 = (mu * pr / ngT) * (_v3(dgT[l], dgT[j]) - (_v3(th, dgT[l])) * (_v3(th, dgT[j])))
                     dtau_j = s1 + s2

@@ -35,7 +35,7 @@ from numba import njit, prange
 
 from ..elements import face_shape_into, face_third_into
 from .law import blend_curvature, blend_weight, penalty_law
-from .projection import _dot3, _face_map_into, _gap_ws
+from .projection import _dot3, _gap_ws
 
 
 @njit(cache=True)
@@ -129,12 +129,13 @@ def _inv2(M):
 
 @njit(cache=True)
 def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta, open_side, mu,
-                  eps_t, xa, ya, has_anchor, N, dN, ddN, dddN, out, Na, dNa, ddNa, K):
+                  eps_t, has_anchor, slip, N, dN, ddN, dddN, out, Na, K):
     """One pair's tangent K (3(ns+nm), 3(ns+nm)) = ∂(force)/∂x at the closest point (ξ*, η*) =
-    (xi, eta), the force of _pair_gradient, in closed form (module docstring, "Tangent")."""
+    (xi, eta), the force of _pair_gradient, in closed form (module docstring, "Tangent"). Takes
+    what that force's evaluation left: the face map at ξ* in N, dN, ddN, out, the anchor's shape
+    functions in Na (with friction) and whether the pair slips."""
     ns, nm = xs_nodes.shape[0], xm_nodes.shape[0]
     nd = 3 * (ns + nm)
-    _face_map_into(kind_m, xi, eta, xm_nodes, N, dN, ddN, out)
     face_third_into(kind_m, xi, eta, dddN)
     m3 = np.zeros((4, 3))  # x_m,ξξξ x_m,ξξη x_m,ξηη x_m,ηηη
     for b in range(nm):
@@ -179,10 +180,7 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
     ca = np.zeros(nd)
     c = np.zeros((nd, 2))
     cc = np.zeros((nd, 3))
-    if mu > 0.0 and has_anchor:
-        face_shape_into(kind_m, xa, ya, Na, dNa, ddNa)
-    else:
-        Na[:] = 0.0
+    fric = mu > 0.0 and has_anchor
     for j in range(nd):
         node, k = j // 3, j % 3
         comp[j] = k
@@ -190,7 +188,8 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
             cs[j] = phi[node]
         else:
             b = node - ns
-            cs[j], cN[j], ca[j] = -N[b], N[b], Na[b]
+            cs[j], cN[j] = -N[b], N[b]
+            ca[j] = Na[b] if fric else 0.0
             c[j, 0], c[j, 1] = dN[b, 0], dN[b, 1]
             cc[j, 0], cc[j, 1], cc[j, 2] = ddN[b, 0], ddN[b, 1], ddN[b, 2]
     # first variations: δg = n · (δx_s - δx_m), δξ* = H⁻¹ (δ(x_s - x_m) · x_m,i + d · δx_m,i)
@@ -232,11 +231,9 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
                 dH[l, i, j] = _v3(Dm[l, i], out[1 + j]) + _v3(out[1 + i], Dm[l, j]) \
                     - _v3(Dd[l], out[3 + i + j]) - _v3(d, Dmm[l, i + j])
     # friction: the slip chord g_T = x_m(ξ*) - x_m(ξ_a), its variations, the traction τ
-    fric = mu > 0.0 and has_anchor
     gT = np.zeros(3)
     dgT = np.zeros((nd, 3))
     tau = np.zeros(3)
-    slip = False
     ngT = 0.0
     th = np.zeros(3)  # in slip: g_T / |g_T|
     if fric:
@@ -248,10 +245,8 @@ def _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, w, eps, delta, beta,
             for k in range(3):
                 dgT[j, k] = out[1, k] * dxi[j, 0] + out[2, k] * dxi[j, 1]
             dgT[j, comp[j]] += cN[j] - ca[j]
-        q = _v3(gT, gT)
         lim = mu * pr
-        slip = eps_t * eps_t * q > lim * lim
-        ngT = np.sqrt(q)
+        ngT = np.sqrt(_v3(gT, gT))
         for k in range(3):
             tau[k] = (lim / ngT if slip else eps_t) * gT[k]
             th[k] = gT[k] / ngT if slip else 0.0
@@ -334,6 +329,6 @@ def pair_forces(x, sfaces, mfaces, kind_m, pair_sf, pair_mf, pair_phi, pair_w, p
         if not want_tangent:
             continue
         _pair_tangent(xs_nodes, phi, xm_nodes, kind_m, xi, eta, pair_w[p], eps, delta, beta,
-                      open_side[pair_mf[p]], mu, eps_t, xa, ya, has, N, dN, ddN, dddN, out, Na,
-                      dNa, ddNa, Ke[p])
+                      open_side[pair_mf[p]], mu, eps_t, has, rr < 1.0, N, dN, ddN, dddN, out, Na,
+                      Ke[p])
     return energy.sum()

@@ -36,15 +36,23 @@ def penalty_law(g, eps, delta):
 
 
 @njit(cache=True)
+def _blend_zone(t, beta, lo_open, hi_open):
+    """(sg, start, width) of the smoothstep's zone on t's side of the face (t: float): it runs
+    from |t| = start over width, towards an open side from the edge itself."""
+    sg = 1.0 if t >= 0.0 else -1.0
+    open_ = hi_open if sg > 0.0 else lo_open
+    start, width = (1.0, beta) if open_ else (1.0 - beta, 2.0 * beta)
+    return sg, start, width
+
+
+@njit(cache=True)
 def blend_weight(t, beta, lo_open, hi_open):
     """(S, dS/dt): the quintic smoothstep in a face coordinate t (float or complex), 1 for
     |t| <= 1 - β, 0 for |t| >= 1 + β, with S(1 - u) + S(1 + u) = 1 about the edge; towards an
     open side (lo_open: t = -1, hi_open: t = 1; no neighbouring face) 1 up to the edge and 0 from
     1 + β on."""
-    sg = 1.0 if t.real >= 0.0 else -1.0
-    open_ = hi_open if sg > 0.0 else lo_open
+    sg, start, width = _blend_zone(t.real, beta, lo_open, hi_open)
     a = abs(t.real)
-    start, width = (1.0, beta) if open_ else (1.0 - beta, 2.0 * beta)
     if a <= start:
         return 1.0 + 0.0 * t, 0.0 * t
     if a >= 1.0 + beta:
@@ -57,10 +65,8 @@ def blend_weight(t, beta, lo_open, hi_open):
 @njit(cache=True)
 def blend_curvature(t, beta, lo_open, hi_open):
     """d²S/dt² of blend_weight's smoothstep at the face coordinate t (float)."""
-    sg = 1.0 if t >= 0.0 else -1.0
-    open_ = hi_open if sg > 0.0 else lo_open
+    sg, start, width = _blend_zone(t, beta, lo_open, hi_open)
     a = abs(t)
-    start, width = (1.0, beta) if open_ else (1.0 - beta, 2.0 * beta)
     if a <= start or a >= 1.0 + beta:
         return 0.0
     u = (start + width - sg * t) / width

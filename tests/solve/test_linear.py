@@ -126,18 +126,6 @@ def test_pardisos_flop_count_follows_a_new_pattern(tangent):
     assert LinearSolver("superlu").factor_gflop is None
 
 
-@pytest.fixture(scope="module")
-def stress_free_tangent():
-    """The one-turn coil's tangent at T_ref, unloaded: no stress, so positive definite."""
-    cfg = config_from_dict({"geometry": {"turns": 1.0}, "contact": {"enabled": False}})
-    model = build_model(cfg)
-    st = model.structure
-    C, E = model.material_arrays(cfg.loading.T0)  # T_ref defaults to T0
-    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.0))
-    rhs = np.random.default_rng(2).normal(size=a.residual.shape)
-    return st.upper_matrix(a.tangent), st.matrix(a.tangent), rhs
-
-
 def _pardiso_or_skip() -> LinearSolver:
     ls = LinearSolver("pardiso")
     if ls.kind != "pardiso":
@@ -145,61 +133,41 @@ def _pardiso_or_skip() -> LinearSolver:
     return ls
 
 
-def test_pardiso_factorises_a_definite_tangent_by_cholesky_and_an_indefinite_one_by_ldlt(
-        stress_free_tangent, tangent):
-    upper, full, b = stress_free_tangent
-    ls = _pardiso_or_skip()
-    ls.factorize(upper, full)
-    assert ls._pardiso.mtype == 2 and ls.indefinite == 0  # positive definite: Cholesky
-    assert np.linalg.norm(full @ ls.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
-    # shifted by a fraction of its diagonal, the same pattern has negative eigenvalues: Cholesky
-    # meets a negative pivot and the solver goes on with Bunch–Kaufman LDLᵀ on this pattern
-    shift = 0.05 * float(np.median(full.diagonal()))
-    up_i, fu_i = upper.copy(), full.copy()
-    up_i.setdiag(up_i.diagonal() - shift)
-    fu_i.setdiag(fu_i.diagonal() - shift)
-    ls.factorize(up_i, fu_i)
-    x = ls.solve(b)
-    assert ls._pardiso.mtype == -2 and ls.indefinite == 1
-    assert ls._pardiso.iparm[22] > 0  # PARDISO's count of negative eigenvalues
-    assert np.linalg.norm(fu_i @ x - b) <= 1e-9 * np.linalg.norm(b)
-    analyses = ls.analyses
-    up_i.data *= 2.0
-    fu_i.data *= 2.0
-    ls.factorize(up_i, fu_i)  # still indefinite: LDLᵀ again, no new analysis, no second try
-    assert ls.analyses == analyses and ls._pardiso.mtype == -2 and ls.indefinite == 1
-    assert np.linalg.norm(fu_i @ ls.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
-    assert up_i.nnz == upper.nnz  # setdiag kept the pattern: the definite values fit into it
-    up_i.data[:] = upper.data
-    fu_i.data[:] = full.data
-    ls.factorize(up_i, fu_i)  # LDLᵀ finds no negative pivot ...
-    assert ls._pardiso.mtype == -2 and ls._pardiso.iparm[22] == 0 and ls.analyses == analyses
-    ls.factorize(up_i, fu_i)  # ... so the next factorisation is Cholesky again (one analysis)
-    assert ls._pardiso.mtype == 2 and ls.analyses == analyses + 1 and ls.indefinite == 1
-    assert np.linalg.norm(full @ ls.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
-    # a coil heated from its unloaded shape, before it has expanded, is indefinite too (the
-    # thermal stress's geometric stiffness): the same fallback, on a fresh solver
-    up_h, full_h, b_h = tangent
-    heated = _pardiso_or_skip()
-    heated.factorize(up_h, full_h)
-    assert heated._pardiso.mtype == -2 and heated.indefinite == 1
-    assert np.linalg.norm(full_h @ heated.solve(b_h) - b_h) <= 1e-9 * np.linalg.norm(b_h)
+@pytest.fixture(scope="module")
+def five_turn_tangent():
+    cfg = config_from_dict({"contact": {"enabled": False}})  # the default coil
+    model = build_model(cfg)
+    st = model.structure
+    C, E = model.material_arrays(80.0)
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    return st.upper_matrix(a.tangent), st.matrix(a.tangent)
 
 
-@pytest.mark.parametrize("symmetric", [True, False])
-def test_pardiso_takes_the_ordering_with_fewer_flops(tangent, symmetric):
-    upper, full, _ = tangent
+def _ordering_choice(upper, full, symmetric: bool):
+    """(the ordering a solver takes, its GFlop, {ordering: GFlop} of each analysed alone)."""
     ls = _pardiso_or_skip()
     ls.factorize(upper if symmetric else None, full)
     counts = {}
+    given = upper if symmetric else full
     for order in (2, 0):  # METIS nested dissection, approximate minimum degree
         one = LinearSolver("pardiso")
-        given = upper if symmetric else full
         one._ia = (given.indptr + 1).astype(np.int32)
         one._ja = (given.indices + 1).astype(np.int32)
-        one._analyse(2 if symmetric else 11, given.data, order)
+        one._analyse(-2 if symmetric else 11, given.data, order)
         counts[order] = one.factor_gflop
         one.release()
-    assert counts[2] != counts[0]  # the choice is a real one on this pattern
-    assert ls.factor_gflop == pytest.approx(min(counts.values()))
-    assert ls._pardiso.iparm[1] == min(counts, key=counts.get)
+    return int(ls._pardiso.iparm[1]), ls.factor_gflop, counts
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_pardiso_takes_the_ordering_with_fewer_flops(tangent, five_turn_tangent, symmetric):
+    # one turn: nested dissection needs fewer flops; the slender five-turn coil: minimum degree
+    # (analysed first, then analysed again); each case takes its cheaper ordering
+    chosen = []
+    for upper, full in (tangent[:2], five_turn_tangent):
+        order, gflop, counts = _ordering_choice(upper, full, symmetric)
+        assert counts[2] != counts[0]
+        assert gflop == pytest.approx(min(counts.values()))
+        assert order == min(counts, key=counts.get)
+        chosen.append(order)
+    assert sorted(chosen) == [0, 2]  # both outcomes were exercised

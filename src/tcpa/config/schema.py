@@ -288,8 +288,8 @@ class Solver(_Section):
                                 "edge) once the residual is below this × the rms element nodal force, "
                                 "instead of cutting it back (0 = never; docs/model.md 'Solution "
                                 "procedure')", real(0, 1))
-    linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO: Cholesky, LDLᵀ where the tangent is "
-                            "indefinite), 'mumps' (MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
+    linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
+                            "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
                             ("choice", ["pardiso", "mumps", "superlu"]))
 
 

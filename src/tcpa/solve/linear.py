@@ -1,18 +1,19 @@
 """Sparse direct solvers for the reduced tangent: symmetric, possibly indefinite, or (CalculiX's
 non-conservative thermal law, thermal_measure = 'gradient') unsymmetric.
 
-'pardiso': MKL PARDISO through pypardiso's ctypes binding, on the upper triangle matrix type 2
-(real symmetric positive definite: Cholesky) until a factorisation meets a pivot that is not
-positive, then -2 (real symmetric indefinite, Bunch–Kaufman pivoting) until one of those has
-no negative pivot (the pattern analysed anew each time the type changes), or 11 (real unsymmetric, the full matrix) where the tangent is not symmetric.
-The ordering and symbolic analysis (phase 11) are done once per sparsity pattern and reused,
-each Newton iteration pays only the numerical factorisation (phase 22) and the solve (33). The
-ordering is METIS's nested dissection or approximate minimum degree, whichever PARDISO's
-analysis counts the fewer flops for. On the default coil (19 083 DOF, one core, measured
-2026-12-20) minimum degree needs 6.13 GFlop against 6.68 and Cholesky is 6 % faster than LDLᵀ:
-0.24 s a factorisation against 0.30 s before; on a 20-annulus section (75 603 DOF) nested
-dissection needs 116 GFlop against 480. 'mumps': MUMPS (python-mumps,
-sequential), symmetric LDLᵀ with pivoting on the upper triangle, the analysis reused likewise.
+'pardiso': MKL PARDISO through pypardiso's ctypes binding, matrix type -2 (real symmetric
+indefinite, Bunch–Kaufman pivoting), upper triangle only, or 11 (real unsymmetric, the full
+matrix) where the tangent is not symmetric; the ordering and symbolic analysis (phase 11) are
+done once per sparsity pattern and reused, each Newton iteration pays only the numerical
+factorisation (phase 22) and the solve (33). The ordering is approximate minimum degree or
+METIS's nested dissection, whichever PARDISO's analysis counts the fewer flops for (measured
+2026-12-20, one core: the default coil's 19 083 DOF, minimum degree, 6.13 GFlop against 6.68 and
+0.26 s a factorisation against 0.30 s; once its turns touch, nested dissection, 10.6 against
+13.7; a 20-annulus section's 75 603 DOF, nested dissection, 116 against 480). Cholesky (matrix
+type 2) was measured too and not taken: 6 % faster on the default coil's pattern, no faster on
+its contact pattern, and a tangent heated from the unloaded shape is indefinite anyway.
+'mumps': MUMPS (python-mumps, sequential), symmetric LDLᵀ with pivoting on the upper triangle,
+the analysis reused likewise.
 'superlu': SciPy's SuperLU on the full matrix, the fallback (also when the library of 'pardiso'
 or 'mumps' is missing). All refine the solution iteratively against the full matrix, PARDISO only
 after a factorisation with perturbed pivots (without them its pivoted solve is backward stable:
@@ -61,8 +62,6 @@ class LinearSolver:
         self.timings = {"factorize": 0.0, "solve": 0.0}
         self.factorizations = 0
         self.analyses = 0  #: PARDISO orderings and symbolic analyses
-        self.indefinite = 0  #: Cholesky factorisations that met a pivot that is not positive
-        self._definite = False  #: whether the last LDLᵀ factorisation had no negative pivot
         self._sol = None
         self._data = None
         self._full = None
@@ -102,22 +101,11 @@ class LinearSolver:
                 self._pattern = given.indptr
                 self._ia = (given.indptr + 1).astype(np.int32)
                 self._ja = (given.indices + 1).astype(np.int32)
-                # 2: real symmetric positive definite (Cholesky) until a factorisation finds a
-                # pivot that is not positive, then -2 (Bunch–Kaufman) for the pattern; 11: real
-                # unsymmetric
-                self._analyse(2 if symmetric else 11, given.data)
-            elif self._pardiso.mtype == -2 and self._definite:
-                # the last LDLᵀ factors had no negative pivot: back to Cholesky, same ordering
-                self._reanalyse(2, given.data)
+                # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
+                self._analyse(-2 if symmetric else 11, given.data)
             err = self._call(22, given.data, np.zeros(given.shape[0]))[1]
-            if err == -4 and self._pardiso.mtype == 2:  # not positive definite: LDLᵀ
-                self.indefinite += 1
-                self._reanalyse(-2, given.data)
-                err = self._call(22, given.data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
-            ip = self._pardiso.iparm
-            self._definite = self._pardiso.mtype == -2 and ip[22] == 0 and ip[13] == 0
             self._data = given.data
             self._sol = None  # solve() calls _pardiso_solve (a bound method here would be a cycle)
         elif self.kind == "mumps":
@@ -144,15 +132,15 @@ class LinearSolver:
 
     def _analyse(self, mtype: int, data: np.ndarray, ordering: int | None = None) -> None:
         """PARDISO's ordering and symbolic analysis (phase 11) of the stored pattern as matrix
-        type mtype. The ordering is the one of METIS's nested dissection (iparm(2) = 2) and
-        approximate minimum degree (0) whose factorisation PARDISO counts the fewer flops for
-        (a slender coil's default mesh: minimum degree 8 % fewer; a 20-annulus section: nested
-        dissection 4x fewer), unless given."""
+        type mtype, with the given ordering (iparm(2): 0 approximate minimum degree, 2 METIS's
+        nested dissection) or else with whichever of the two the analysis counts the fewer
+        factorisation flops for (minimum degree analysed first: where nested dissection wins,
+        as on every pattern with contact, its analysis is the one kept)."""
         ps = self._pardiso
         ps.mtype = mtype
         b = np.zeros(len(self._ia) - 1)
         best = None
-        for order in ((2, 0) if ordering is None else (ordering,)):
+        for order in ((0, 2) if ordering is None else (ordering,)):
             if best is not None:
                 self._call(-1, data, b)
             self._defaults(mtype)
@@ -175,12 +163,6 @@ class LinearSolver:
         # refines against the full matrix itself when the residual asks for it.
         ps.iparm[7] = 0
         self._analysed = True
-
-    def _reanalyse(self, mtype: int, data: np.ndarray) -> None:
-        """The present pattern analysed anew as matrix type mtype, with its ordering kept."""
-        ordering = int(self._pardiso.iparm[1])
-        self._call(-1, data, np.zeros(len(self._ia) - 1))
-        self._analyse(mtype, data, ordering)
 
     def _defaults(self, mtype: int) -> None:
         """MKL's default iparm for mtype (pardisoinit), set explicitly (iparm(1) = 1) so that the
@@ -270,7 +252,6 @@ class LinearSolver:
         self._analysed = False
         self._sol = self._data = None
         self._pattern = None
-        self._definite = False
 
     def __del__(self):
         try:

@@ -27,7 +27,10 @@ RTOL = 1e-6
 
 # Golden numbers of the coarse examples (stroke in % contraction of the loaded length, at
 # T_end = 60 °C; displacement in mm).
-COARSE_HOMOCHIRAL = -2.976865948795053
+# (-2.976865948795053 while every new tangent of this mesh was factorised: GMRES on the held
+# factors, solver.krylov_min_gflop = 0, converges to a state 1.8e-9 away in stroke, inside
+# Newton's tolerance)
+COARSE_HOMOCHIRAL = -2.9768659541654934
 COARSE_HETEROCHIRAL = -20.4742666018069
 COARSE_PEAK = 1.4661778263977703  # the homochiral coil at 43 °C
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,

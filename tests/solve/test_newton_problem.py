@@ -11,6 +11,8 @@ from tests.solve.toy import ToyEvaluation, ToyProblem, ToyState, toy_config
 
 
 def _newton(problem, x0, **solver):
+    # SuperLU counts no flops: with a threshold above 0, GMRES only where a test asks for it
+    solver.setdefault("krylov_min_gflop", 1.0)
     return newton(problem, ToyState(np.array(x0, dtype=float)), toy_config(**solver).solver,
                   LinearSolver("superlu"), Timings())
 

@@ -86,11 +86,20 @@ def test_a_checkpoint_of_another_config_is_refused(tmp_path):
 def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_path):
     cfg = load_config(LEGACY / "case.toml").replace(**{"output.xdmf": True})
     res = tcpa.simulate(cfg)
-    # the same numbers as the file-writing run of an earlier version (same config but xdmf), in
-    # the columns it wrote
+    # the numbers of the file-writing run of an earlier version (same config but xdmf), in the
+    # columns it wrote: the same rows and loads, the lengths within Newton's tolerance (GMRES on
+    # the held factors has since changed the path: the lengths by 6e-9 mm at most, strains by
+    # 3e-9, and the iteration counts)
     legacy = read_curve(LEGACY / "curve.csv")
-    write_curve(tmp_path / "mem.csv", res.curve[list(legacy.columns)])
-    assert (tmp_path / "mem.csv").read_text() == (LEGACY / "curve.csv").read_text()
+    mem = res.curve[list(legacy.columns)]
+    assert len(mem) == len(legacy)
+    atol = {"length": 1e-7, "strain_loaded": 1e-7, "strain_initial": 1e-7, "stroke_percent": 1e-5}
+    for col in legacy.columns:
+        if col == "newton_iterations":
+            assert (mem[col] > 0).all()
+        else:
+            assert np.allclose(mem[col], legacy[col], rtol=1e-12, atol=atol.get(col, 1e-12),
+                               equal_nan=True), col
     res.save(tmp_path / "saved")
     run(cfg, tmp_path / "ran", progress=False)
     for name in ("curve.csv", "config.resolved.toml"):

@@ -135,7 +135,7 @@ class LinearSolver:
         type mtype, with the given ordering (iparm(2): 0 approximate minimum degree, 2 METIS's
         nested dissection) or else with whichever of the two the analysis counts the fewer
         factorisation flops for (minimum degree analysed first: where nested dissection wins,
-        as on every pattern with contact, its analysis is the one kept)."""
+        as on the contact patterns measured, its analysis is the one kept)."""
         ps = self._pardiso
         ps.mtype = mtype
         b = np.zeros(len(self._ia) - 1)
@@ -156,7 +156,9 @@ class LinearSolver:
             self._call(-1, data, b)
             self._defaults(mtype)
             ps.iparm[1] = best[1]
-            self._call(11, data, b)
+            err = self._call(11, data, b)[1]
+            if err:
+                raise LinearSolveError(f"PARDISO analysis failed (error {err})")
             self.analyses += 1
         # MKL's default iparm(8) = 2 refines every solve twice (three triangular solves),
         # perturbed pivots or not; 0 refines only after perturbed pivots. After those, solve()

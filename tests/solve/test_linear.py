@@ -104,13 +104,18 @@ def test_a_dropped_solver_frees_its_factors():
     assert growth < factors, (factors, growth)  # four leaked factorisations would be 4 × factors
 
 
+def _pardiso_or_skip() -> LinearSolver:
+    ls = LinearSolver("pardiso")
+    if ls.kind != "pardiso":
+        pytest.skip("PARDISO not available")
+    return ls
+
+
 def test_pardisos_flop_count_follows_a_new_pattern(tangent):
     # the count that decides where GMRES may stand in for a factorisation (solver.krylov_min_gflop)
     # is the present pattern's: a denser pattern, analysed by the same solver, counts more
     upper, full, _ = tangent
-    ls = LinearSolver("pardiso")
-    if ls.kind != "pardiso":
-        pytest.skip("PARDISO not available")
+    ls = _pardiso_or_skip()
     assert ls.factor_gflop is None
     ls.factorize(upper, full)
     first = ls.factor_gflop
@@ -124,13 +129,6 @@ def test_pardisos_flop_count_follows_a_new_pattern(tangent):
     assert first > 0 and ls.factor_gflop > 1.5 * first
     assert ls.factor_gflop == pytest.approx(fresh.factor_gflop)
     assert LinearSolver("superlu").factor_gflop is None
-
-
-def _pardiso_or_skip() -> LinearSolver:
-    ls = LinearSolver("pardiso")
-    if ls.kind != "pardiso":
-        pytest.skip("PARDISO not available")
-    return ls
 
 
 @pytest.fixture(scope="module")

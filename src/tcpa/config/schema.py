@@ -281,8 +281,8 @@ class Solver(_Section):
                                 "only where that fails (0 = always factorise)", ("int", 0, 200))
     krylov_min_gflop: float = _f(0.0, "GFlop: use krylov_iterations only where a factorisation costs at "
                                  "least this (PARDISO's count; 0 = wherever: the default mesh's is "
-                                 "6.1, 10.6 once its turns touch, and GMRES saved 13 % and 26 % of "
-                                 "those runs, docs/verification.md)", real(0))
+                                 "6.1, 10.6 once its turns touch, and GMRES saved about 10 % and "
+                                 "26 % of those runs, docs/model.md)", real(0))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
     stagnation_rtol: float = _f(1e-4, "accept an increment whose Newton iterations stall (the "
                                 "iteration limit or a two-state cycle, e.g. a contact point on a face "

@@ -139,32 +139,33 @@ class LinearSolver:
         ps = self._pardiso
         ps.mtype = mtype
         b = np.zeros(len(self._ia) - 1)
-        best = None
+        best = None  #: (flops, ordering) of the cheapest analysis so far
         for order in ((0, 2) if ordering is None else (ordering,)):
             if best is not None:
-                self._call(-1, data, b)
-            self._defaults(mtype)
-            ps.iparm[1] = order
-            err = self._call(11, data, b)[1]
-            if err:
-                raise LinearSolveError(f"PARDISO analysis failed (error {err})")
-            self.analyses += 1
-            flops = float(ps.iparm[18])
+                self._call(-1, data, b)  # the previous analysis
+            flops = self._analyse_once(mtype, data, order)
             if best is None or flops < best[0]:
                 best = (flops, order)
         if best[1] != ps.iparm[1]:  # the better one was the first: analyse it again
             self._call(-1, data, b)
-            self._defaults(mtype)
-            ps.iparm[1] = best[1]
-            err = self._call(11, data, b)[1]
-            if err:
-                raise LinearSolveError(f"PARDISO analysis failed (error {err})")
-            self.analyses += 1
+            self._analyse_once(mtype, data, best[1])
         # MKL's default iparm(8) = 2 refines every solve twice (three triangular solves),
         # perturbed pivots or not; 0 refines only after perturbed pivots. After those, solve()
         # refines against the full matrix itself when the residual asks for it.
         ps.iparm[7] = 0
         self._analysed = True
+
+    def _analyse_once(self, mtype: int, data: np.ndarray, ordering: int) -> float:
+        """One analysis (phase 11) with MKL's defaults for mtype and the given ordering; returns
+        the flops it counts for a factorisation."""
+        ps = self._pardiso
+        self._defaults(mtype)
+        ps.iparm[1] = ordering
+        err = self._call(11, data, np.zeros(len(self._ia) - 1))[1]
+        if err:
+            raise LinearSolveError(f"PARDISO analysis failed (error {err})")
+        self.analyses += 1
+        return float(ps.iparm[18])
 
     def _defaults(self, mtype: int) -> None:
         """MKL's default iparm for mtype (pardisoinit), set explicitly (iparm(1) = 1) so that the

@@ -27,10 +27,11 @@ RTOL = 1e-6
 
 # Golden numbers of the coarse examples (stroke in % contraction of the loaded length, at
 # T_end = 60 °C; displacement in mm).
-# (-2.976865948795053 while every new tangent of this mesh was factorised: GMRES on the held
-# factors, solver.krylov_min_gflop = 0, converges to a state 1.8e-9 away in stroke, inside
-# Newton's tolerance)
-COARSE_HOMOCHIRAL = -2.9768659541654934
+# (-2.9768659541654934 with Newton converged to a residual of 1e-8 of the increment's first and
+# a correction of 1e-7 mm, the defaults until 2026-12-20; the present ones, 1e-6 and 1e-5 mm,
+# end 4.6e-7 away in stroke, inside RTOL; -2.976865948795053 before that while every new
+# tangent of this mesh was factorised)
+COARSE_HOMOCHIRAL = -2.9768673357197746
 COARSE_HETEROCHIRAL = -20.4742666018069
 COARSE_PEAK = 1.4661778263977703  # the homochiral coil at 43 °C
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,

@@ -69,7 +69,7 @@ def test_rigid_end_with_finite_rotation_moves_body_rigidly(straight_mesh):
     C, E = [m[0] for m in mats], [m[1] for m in mats]
     st = State(np.zeros_like(mesh.nodes), np.array([0.1, 0.2, -0.3]), np.array([0.4, -0.3, 0.6]))
     S.apply_reference(st)
-    opts = Solver(max_iterations=30)
+    opts = Solver(max_iterations=30, rtol=1e-8, utol=1e-7)  # converged to the last digits
     new, status = newton(Equilibrium(S, C, E, np.zeros(3)), st, opts, LinearSolver("pardiso"), Timings())
     assert status.converged
     R = rotation_matrix(st.psi)

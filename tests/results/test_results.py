@@ -88,12 +88,13 @@ def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_pa
     res = tcpa.simulate(cfg)
     # the numbers of the file-writing run of an earlier version (same config but xdmf), in the
     # columns it wrote: the same rows and loads, the lengths within Newton's tolerance (GMRES on
-    # the held factors has since changed the path: the lengths by 6e-9 mm at most, strains by
-    # 3e-9, and the iteration counts)
+    # the held factors has since changed the path, and the defaults converge less far, to a
+    # correction of 1e-5 mm: the lengths differ by 3.4e-7 mm at most, strains by 1.5e-7, and the
+    # iteration counts)
     legacy = read_curve(LEGACY / "curve.csv")
     mem = res.curve[list(legacy.columns)]
     assert len(mem) == len(legacy)
-    atol = {"length": 1e-7, "strain_loaded": 1e-7, "strain_initial": 1e-7, "stroke_percent": 1e-5}
+    atol = {"length": 1e-6, "strain_loaded": 1e-6, "strain_initial": 1e-6, "stroke_percent": 1e-4}
     for col in legacy.columns:
         if col == "newton_iterations":
             assert (mem[col] > 0).all()

@@ -81,7 +81,10 @@ class ToyModel:
 
 
 def toy_config(**solver) -> Config:
-    opts = dict(line_search=False, refactor_ratio=0.0, linear_solver="superlu", max_iterations=30)
+    # converged far below the defaults (rtol 1e-6, utol 1e-5 mm): these tests follow iterations
+    # to the root's last digits
+    opts = dict(line_search=False, refactor_ratio=0.0, linear_solver="superlu", max_iterations=30,
+                rtol=1e-8, utol=1e-7)
     opts.update(solver)
     return Config(loading=Loading(load=0.0, T0=23.0, T_end=33.0, temperature_step=5.0,
                                   load_increments=1), solver=Solver(**opts))

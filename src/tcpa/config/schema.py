@@ -267,10 +267,10 @@ class Solver(_Section):
     max_iterations: int = _f(20, "Newton iterations per increment before a cut-back (up to twice as "
                              "many while the residual is still falling, steadily or unevenly: "
                              "docs/model.md 'Solution procedure')", ("int", 1, 500))
-    rtol: float = _f(1e-8, "residual tolerance relative to the increment's first residual",
+    rtol: float = _f(1e-6, "residual tolerance relative to the increment's first residual",
                      real(0, 1, True, True))
     atol: float = _f(1e-9, "N, absolute residual tolerance", _POSITIVE)
-    utol: float = _f(1e-7, "mm, tolerance on the largest Newton correction", _POSITIVE)
+    utol: float = _f(1e-5, "mm, tolerance on the largest Newton correction", _POSITIVE)
     line_search: bool = _f(True, "backtracking line search (residual norm or energy decrease)", ("bool",))
     refactor_ratio: float = _f(0.3, "reuse the factorised tangent while each iteration cuts the residual "
                                "below this ratio (0 = full Newton, a new tangent every iteration)",

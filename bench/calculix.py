@@ -6,8 +6,8 @@ element), `thermal_strain = "secant"` and `thermal_measure = "gradient"` (Calcul
 conventions: it subtracts the thermal strain from the displacement gradient; `--thermal-measure
 linear` or `stretch` shows how far tcpa's own objective laws are from it).
 
-Each code runs at its default equilibrium tolerances (tcpa: residual 1e-8 of the increment's
-first, correction 1e-7 mm; CalculiX: residual 0.5 % of the mean nodal force, *CONTROLS
+Each code runs at its default equilibrium tolerances (tcpa: residual 1e-6 of the increment's
+first, correction 1e-5 mm; CalculiX: residual 0.5 % of the mean nodal force, *CONTROLS
 defaults). With --matched both also run at a second tolerance: CalculiX tightened (residual 1e-6
 of the mean force, correction 1e-5, more iterations allowed before a cut-back) and tcpa loosened
 (rtol = utol = 1e-4); each run's end displacement is compared with its own code's tightest run,

@@ -26,6 +26,11 @@ def blocks_of(mesh, integration="full"):
             for b in mesh.blocks]
 
 
+#: Newton converged far below the defaults (rtol 1e-6, utol 1e-5 mm), for the tests that follow
+#: it to more digits than those promise: as Solver fields, and as dotted Config keys.
+TIGHT_NEWTON = {"rtol": 1e-8, "utol": 1e-7}
+TIGHT_NEWTON_KEYS = {f"solver.{k}": v for k, v in TIGHT_NEWTON.items()}
+
 #: The coarse coil the system tests run: half a turn of the validation coil, 8 layers per turn
 #: (640 elements, 2 s a run); each test adds its loading (and anything else) on top.
 COARSE_COIL = {"geometry": {"turns": 0.5},

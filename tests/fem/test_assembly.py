@@ -11,7 +11,7 @@ from tcpa.solve.linear import LinearSolver
 from tcpa.solve.newton import Timings, newton
 
 from tests.fem.test_kernel import _material
-from tests.support import blocks_of
+from tests.support import TIGHT_NEWTON, blocks_of
 
 
 def test_rotation_maps():
@@ -69,7 +69,7 @@ def test_rigid_end_with_finite_rotation_moves_body_rigidly(straight_mesh):
     C, E = [m[0] for m in mats], [m[1] for m in mats]
     st = State(np.zeros_like(mesh.nodes), np.array([0.1, 0.2, -0.3]), np.array([0.4, -0.3, 0.6]))
     S.apply_reference(st)
-    opts = Solver(max_iterations=30, rtol=1e-8, utol=1e-7)  # converged to the last digits
+    opts = Solver(max_iterations=30, **TIGHT_NEWTON)  # converged to the last digits
     new, status = newton(Equilibrium(S, C, E, np.zeros(3)), st, opts, LinearSolver("pardiso"), Timings())
     assert status.converged
     R = rotation_matrix(st.psi)

@@ -8,7 +8,7 @@ import pytest
 import tcpa
 from tcpa.fem.cells import PeriodicModel
 from tcpa.fem.model import build_model
-from tests.support import directional_differences
+from tests.support import TIGHT_NEWTON_KEYS, directional_differences
 
 CELL = {"model.kind": "periodic", "contact.enabled": False, "output.xdmf": False,
         "loading.T_end": 63.0, "loading.temperature_step": 20.0, "loading.load_increments": 1}
@@ -56,9 +56,9 @@ def test_constraint_holds_and_tangent_is_the_residuals_derivative(cell):
 
 def test_the_answer_does_not_depend_on_the_segment_angle():
     # 45° and 90° cells of the same element size: one layer and two
-    tight = {"solver.rtol": 1e-8, "solver.utol": 1e-7}  # both converged to the digits compared
-    a = tcpa.simulate(_cfg(**{"periodic.angle": 45.0, **tight}))
-    b = tcpa.simulate(_cfg(**{"periodic.angle": 90.0, **tight}))
+    # both converged to the digits compared
+    a = tcpa.simulate(_cfg(**{"periodic.angle": 45.0, **TIGHT_NEWTON_KEYS}))
+    b = tcpa.simulate(_cfg(**{"periodic.angle": 90.0, **TIGHT_NEWTON_KEYS}))
     assert b.summary["mesh"]["layers"] == 2 * a.summary["mesh"]["layers"]
     for col in ("length", "coil_diameter", "twist_per_length"):
         assert np.allclose(a.curve[col], b.curve[col], rtol=1e-7, atol=1e-12), col

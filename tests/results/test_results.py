@@ -13,6 +13,7 @@ from tcpa.config import load_config
 from tcpa.results import Checkpoint, ResumeError, curve_frame, read_curve, write_curve
 from tcpa.simulation import config_hash, run
 from tcpa.config import resolve
+from tests.support import TIGHT_NEWTON_KEYS
 
 LEGACY = Path(__file__).parent.parent / "data" / "legacy_result"
 
@@ -84,17 +85,17 @@ def test_a_checkpoint_of_another_config_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_path):
-    cfg = load_config(LEGACY / "case.toml").replace(**{"output.xdmf": True})
+    # Newton converged as far as in the earlier version, whose defaults were these tolerances
+    cfg = load_config(LEGACY / "case.toml").replace(**{"output.xdmf": True, **TIGHT_NEWTON_KEYS})
     res = tcpa.simulate(cfg)
     # the numbers of the file-writing run of an earlier version (same config but xdmf), in the
     # columns it wrote: the same rows and loads, the lengths within Newton's tolerance (GMRES on
-    # the held factors has since changed the path, and the defaults converge less far, to a
-    # correction of 1e-5 mm: the lengths differ by 3.4e-7 mm at most, strains by 1.5e-7, and the
-    # iteration counts)
+    # the held factors has since changed the path: the lengths by 6e-9 mm at most, strains by
+    # 3e-9, and the iteration counts)
     legacy = read_curve(LEGACY / "curve.csv")
     mem = res.curve[list(legacy.columns)]
     assert len(mem) == len(legacy)
-    atol = {"length": 1e-6, "strain_loaded": 1e-6, "strain_initial": 1e-6, "stroke_percent": 1e-4}
+    atol = {"length": 1e-7, "strain_loaded": 1e-7, "strain_initial": 1e-7, "stroke_percent": 1e-5}
     for col in legacy.columns:
         if col == "newton_iterations":
             assert (mem[col] > 0).all()

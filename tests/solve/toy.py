@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from tcpa.config import Config, Loading, Solver
+from tests.support import TIGHT_NEWTON
 
 
 @dataclass
@@ -81,10 +82,9 @@ class ToyModel:
 
 
 def toy_config(**solver) -> Config:
-    # converged far below the defaults (rtol 1e-6, utol 1e-5 mm): these tests follow iterations
-    # to the root's last digits
+    # these tests follow the iterations to the root's last digits
     opts = dict(line_search=False, refactor_ratio=0.0, linear_solver="superlu", max_iterations=30,
-                rtol=1e-8, utol=1e-7)
+                **TIGHT_NEWTON)
     opts.update(solver)
     return Config(loading=Loading(load=0.0, T0=23.0, T_end=33.0, temperature_step=5.0,
                                   load_increments=1), solver=Solver(**opts))

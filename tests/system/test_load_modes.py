@@ -5,7 +5,7 @@ force is the isotonic stiffness's, and a heating-cooling cycle closes."""
 import pytest
 
 import tcpa
-from tests.support import COARSE_COIL
+from tests.support import COARSE_COIL, TIGHT_NEWTON_KEYS
 
 pytestmark = pytest.mark.slow
 
@@ -59,8 +59,7 @@ def test_passive_force_is_zero_unstretched_and_linear_with_the_isotonic_stiffnes
 
 def test_a_heating_cooling_cycle_closes_on_itself():
     # converged far below the default tolerances, so that the branches can agree to 1e-7 mm
-    tight = {"solver.rtol": 1e-8, "solver.utol": 1e-7}
-    res = tcpa.simulate(_cfg(**{"loading.load": 0.1, "loading.cycle": True, **tight}))
+    res = tcpa.simulate(_cfg(**{"loading.load": 0.1, "loading.cycle": True, **TIGHT_NEWTON_KEYS}))
     cool = res.curve[res.curve["step"] == 3]
     heat = res.curve[res.curve["step"] == 2]
     assert cool["temperature"].tolist() == [53.0, 43.0, 33.0, 23.0]
@@ -70,7 +69,7 @@ def test_a_heating_cooling_cycle_closes_on_itself():
         b = cool[cool["temperature"] == T]["length"].iloc[0]
         assert b == pytest.approx(a, abs=1e-7)
     assert res.summary["performance"]["cycle_length_change_mm"] == pytest.approx(0.0, abs=1e-7)
-    iso = _isometric(0.05, **{"loading.cycle": True, **tight})
+    iso = _isometric(0.05, **{"loading.cycle": True, **TIGHT_NEWTON_KEYS})
     assert iso.summary["performance"]["cycle_force_change_N"] == pytest.approx(0.0, abs=1e-7)
 
 

@@ -91,7 +91,10 @@ def test_the_translation_periodic_segment_is_the_layered_cylinder(angle):
     cfg = tcpa.Config.default().replace(**{
         "model.kind": "fiber", "fiber.periodic": True, "fiber.layers": 2, "fiber.length": 1.0,
         "twist.surface_angle": angle, "loading.load": 0.0, "loading.T_end": 28.0,
-        "loading.load_increments": 1, "output.xdmf": False})
+        "loading.load_increments": 1, "output.xdmf": False,
+        # double factors: the untwisted segment's twist then vanishes to rounding (single ones
+        # solve to 1e-4 of the residual and leave 5e-9 rad/mm, within Newton's tolerance)
+        "solver.factor_precision": "double"})
     r = tcpa.simulate(cfg)
     row = r.curve.iloc[-1]
     ld, g = r.config.loading, r.config.geometry

@@ -85,6 +85,8 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     if resume is not None:
         recorder.restore(resume.records, resume.L_loaded)
         start, state0, previous0 = resume.start, resume.state, resume.previous
+        if resume.pattern is not None:
+            model.restore_pattern(resume.pattern)
         context.resumed_fields = resume.n_fields
         if log is not None:
             log.write(f"tcpa: resuming after increment {len(resume.records)} (step {start[0]}, "
@@ -93,7 +95,7 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     for obs in chain:
         if hasattr(obs, "start"):
             obs.start(context)
-    solver = LinearSolver(cfg.solver.linear_solver)
+    solver = LinearSolver(cfg.solver.linear_solver, cfg.solver.factor_precision)
     timings = Timings()
     completed, failure, error, state = False, None, None, state0
     try:
@@ -141,6 +143,7 @@ def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, tim
                       "factorizations": timings.factorizations,
                       "gmres_iterations": timings.krylov_iterations},
         "linear_solver": solver_kind,
+        "factor_precision": cfg.solver.factor_precision if solver_kind == "pardiso" else "double",
         "peak_rss_mb": _peak_rss_mb(),
         "length_initial_mm": recorder.L0,
         "length_loaded_mm": recorder.L_loaded,

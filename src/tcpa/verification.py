@@ -199,7 +199,7 @@ def hertz_parallel_fibers(line_loads=(2.0, 4.0, 8.0), radius: float = 0.5, E: fl
     C = [np.ascontiguousarray(np.broadcast_to(C6, b.shape + (6, 6))) for b in qb]
     Eth = [np.zeros(b.shape + (6,)) for b in qb]
     opts = Config().solver
-    solver, timings = LinearSolver(opts.linear_solver), Timings()
+    solver, timings = LinearSolver(opts.linear_solver, opts.factor_precision), Timings()
     state = State(np.zeros_like(nodes))
     E_star = E / (2.0 * (1.0 - nu**2))
     R_star = radius / 2.0
@@ -259,7 +259,7 @@ def coil_compression(forces, pitch: float = 1.3, turns: float = 2.25, coil_diame
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(cfg.loading.T0)
-    solver, timings = LinearSolver(cfg.solver.linear_solver), Timings()
+    solver, timings = LinearSolver(cfg.solver.linear_solver, cfg.solver.factor_precision), Timings()
     state, done, rows = State(np.zeros_like(model.mesh.nodes)), 0.0, []
     for target in forces:
         step, cuts = target - done, 0

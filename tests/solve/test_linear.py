@@ -132,13 +132,19 @@ def test_pardisos_flop_count_follows_a_new_pattern(tangent):
 
 
 @pytest.fixture(scope="module")
-def five_turn_tangent():
+def five_turn_system():
+    """(upper, full, b): the default coil's tangent at 80 °C and its heated residual's -r."""
     cfg = config_from_dict({"contact": {"enabled": False}})  # the default coil
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(80.0)
     a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
-    return st.upper_matrix(a.tangent), st.matrix(a.tangent)
+    return st.upper_matrix(a.tangent), st.matrix(a.tangent), -a.residual
+
+
+@pytest.fixture(scope="module")
+def five_turn_tangent(five_turn_system):
+    return five_turn_system[:2]
 
 
 def _ordering_choice(upper, full, symmetric: bool):
@@ -169,3 +175,36 @@ def test_pardiso_takes_the_ordering_with_fewer_flops(tangent, five_turn_tangent,
         assert order == min(counts, key=counts.get)
         chosen.append(order)
     assert sorted(chosen) == [0, 2]  # both outcomes were exercised
+
+
+def test_single_precision_factors_precondition_to_double_accuracy(five_turn_system):
+    # PARDISO in single precision (solver.factor_precision = "single"): the factors and their
+    # solves are float32, so a solve alone meets the heated coil's residual only to ~1e-3 (its
+    # error is in the soft coil's few compliant modes); GMRES against the double matrix,
+    # preconditioned by them, reaches 1e-10 in some 25 iterations
+    from tcpa.solve.newton import _gmres
+
+    upper, full, b = five_turn_system
+    _pardiso_or_skip()
+    single, double = LinearSolver("pardiso", "single"), LinearSolver("pardiso")
+    for ls in (single, double):
+        ls.factorize(upper, full)
+    assert single._data.dtype == np.float32 and double._data.dtype == np.float64
+    rel = lambda x: np.linalg.norm(full @ x - b) / np.linalg.norm(b)  # noqa: E731
+    r_single, r_double = rel(single.solve(b)), rel(double.solve(b))
+    assert r_double < 1e-10
+    assert 1e-8 < r_single < 2e-3  # single precision's rounding, about what Newton asks of GMRES
+    x, k = _gmres(full, b, single.precondition, 1e-10, 40)
+    assert x is not None and rel(x) <= 1e-10
+    # and half the memory: MKL's count of the factors' size (kB)
+    assert single._pardiso.iparm[16] < 0.7 * double._pardiso.iparm[16]
+    single.release()  # frees the single-precision factors without error
+    # an unsymmetric tangent is factorised in double whatever the setting (its analysis depends
+    # on the values it is given; see LinearSolver._defaults)
+    single.factorize(None, full)
+    assert single._data.dtype == np.float64 and rel(single.solve(b)) < 1e-10
+
+
+def test_an_unknown_precision_is_refused():
+    with pytest.raises(ValueError, match="precision = 'half': must be 'double' or 'single'"):
+        LinearSolver("pardiso", "half")

@@ -80,6 +80,9 @@ class ToyModel:
     def commit(self, state):
         return state  # no history
 
+    def pattern_keys(self):
+        return None  # a dense problem: no sparse pattern to grow
+
 
 def toy_config(**solver) -> Config:
     # these tests follow the iterations to the root's last digits

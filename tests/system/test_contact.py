@@ -91,3 +91,36 @@ def test_heated_homochiral_coil_closes_instead_of_interpenetrating(tmp_path):
     end = run_steps(model)
     gap = probe.evaluate(model.structure.nodes + end.u, False).gap
     assert gap[np.isfinite(gap)].min() < -0.05 * d
+
+
+def test_a_run_resumed_while_its_turns_touch_repeats_the_uninterrupted_numbers(tmp_path):
+    # The checkpoint keeps what the sparse pattern has grown by for contact: the resumed run then
+    # factorises the same matrices (the same ordering, and PARDISO's single-precision factors the
+    # same to the last bit) as the uninterrupted one, whose pattern holds every pair met so far
+    import copy
+    import shutil
+
+    import tcpa
+    from tcpa.config import resolve
+    from tcpa.results.observers import Checkpoint, Checkpointer
+    from tcpa.simulation import config_hash
+
+    doc = copy.deepcopy(CLOSING)
+    doc["loading"]["T_end"] = 80.0
+    cfg = config_from_dict(doc)
+    ck, mid = tmp_path / "checkpoint.npz", tmp_path / "mid.npz"
+
+    class KeepAt:
+        def on_increment(self, inc):
+            if inc.step == 2 and abs(inc.temperature - 63.0) < 1e-9:
+                shutil.copy(ck, mid)
+
+    full = tcpa.simulate(cfg, observers=[Checkpointer(ck), KeepAt()]).curve
+    with np.load(mid) as z:
+        assert len(z["pattern_keys"]) > 0  # the turns had touched by then
+    resumed = tcpa.simulate(cfg, resume=Checkpoint.load(mid, config_hash(resolve(cfg)))).curve
+    assert (full.contact_force > 0).sum() >= 3  # closed before and after the checkpoint
+    assert np.array_equal(resumed.temperature.to_numpy(), full.temperature.to_numpy())
+    assert resumed.length.to_numpy() == pytest.approx(full.length.to_numpy(), rel=1e-12, abs=1e-12)
+    assert resumed.contact_force.to_numpy() == pytest.approx(full.contact_force.to_numpy(), rel=1e-12,
+                                                               abs=1e-12)

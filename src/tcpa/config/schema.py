@@ -292,7 +292,12 @@ class Solver(_Section):
     linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
                             "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
                             ("choice", ["pardiso", "mumps", "superlu"]))
-
+    factor_precision: str = _f("single", "'single' or 'double': the precision of PARDISO's factors and "
+                               "their solves (MUMPS and SuperLU factorise in double). Residuals, "
+                               "tangents, GMRES and the tolerances are double either way; single "
+                               "factors solve Newton's steps to about 1e-4 of the residual, and "
+                               "cost 0.6× the time and half the memory (docs/model.md)",
+                               ("choice", ["single", "double"]))
 
 @dataclass(frozen=True)
 class Output(_Section):

@@ -247,6 +247,20 @@ class Structure:
         self.held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
         self.nnz = nnz
 
+    @property
+    def pattern_keys(self) -> np.ndarray:
+        """The (slave face, master face) pairs the sparse pattern couples, as sorted keys
+        slave · n_faces + master: what the pattern grew by since the model was built."""
+        return self._contact_keys.copy()
+
+    def restore_pattern(self, keys: np.ndarray) -> None:
+        """Grow the pattern by the pairs of pattern_keys (a resumed run's pattern, and so its
+        factorisations, are then the uninterrupted run's)."""
+        keys = np.asarray(keys, dtype=np.int64)
+        if self.contact is not None and len(keys):
+            nf = len(self.contact.surface.faces)
+            self._ensure_contact_pattern(np.stack([keys // nf, keys % nf], axis=1))
+
     def _ensure_contact_pattern(self, pairs: np.ndarray) -> None:
         """Grow the pattern so that it couples every (slave face, master face) pair given."""
         F = self.contact.surface.faces

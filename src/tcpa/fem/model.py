@@ -210,6 +210,15 @@ class SolidModel:
         commit = getattr(self.structure, "commit", None)
         return commit(state) if commit is not None else state
 
+    def pattern_keys(self) -> np.ndarray:
+        """What the tangent's sparse pattern has grown by for contact (the structure's
+        pattern_keys), for a checkpoint: restore_pattern gives a resumed run the same pattern."""
+        return self.structure.pattern_keys
+
+    def restore_pattern(self, keys: np.ndarray) -> None:
+        """Grow the sparse pattern by a checkpoint's pattern_keys."""
+        self.structure.restore_pattern(keys)
+
     def min_gap(self, state: State) -> float:
         """mm, the smallest contact gap of a state (+inf without contact or none near)."""
         cr = self.structure.contact_state(state)

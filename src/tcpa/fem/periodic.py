@@ -225,6 +225,19 @@ class PeriodicStructure:
             self._pattern()
         return P.row, P.col, P.data
 
+    @property
+    def pattern_keys(self) -> np.ndarray:
+        """The reduced entries (row · n_dofs + col) the pattern grew by for contact."""
+        return self._extra_keys.copy()
+
+    def restore_pattern(self, keys: np.ndarray) -> None:
+        """Grow the pattern by the entries of pattern_keys (a resumed run's pattern is then the
+        uninterrupted run's)."""
+        new = np.setdiff1d(np.asarray(keys, dtype=np.int64), self._extra_keys)
+        if len(new):
+            self._extra_keys = np.union1d(self._extra_keys, new)
+            self._pattern()
+
     def _positions(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """The pattern's positions of reduced entries (rows, cols)."""
         keys = rows.astype(np.int64) * self.n_dofs + cols

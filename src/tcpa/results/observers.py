@@ -117,6 +117,7 @@ class Checkpoint:
     state: Any
     previous: tuple[float, Any] | None
     n_fields: int
+    pattern: np.ndarray | None = None  #: the sparse pattern's growth (Increment.pattern)
 
     @classmethod
     def load(cls, path: str | Path, key: str) -> "Checkpoint":
@@ -145,7 +146,7 @@ class Checkpoint:
         if "prev_u" in ck:
             previous = (float(ck["prev_value"]), State(ck["prev_u"], ck["prev_u_ref"], ck["prev_psi"]))
         return cls(records, float(L[0]) if len(L) else None, (int(ck["step"]), float(ck["value"])),
-                   checkpoint_state(ck), previous, int(ck["n_fields"]))
+                   checkpoint_state(ck), previous, int(ck["n_fields"]), ck.get("pattern_keys"))
 
 
 def checkpoint_state(ck) -> Any:
@@ -186,6 +187,8 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     arrays.update(key=np.array(key), L_loaded=np.array([] if L_loaded is None else [L_loaded]),
                   step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
                   psi=state.psi, n_fields=np.array(n_fields))
+    if getattr(inc, "pattern", None) is not None:
+        arrays.update(pattern_keys=inc.pattern)
     if state.history is not None:  # friction anchors: resuming continues from the same ones
         arrays.update(anchor_keys=state.history.keys, anchor_xi=state.history.xi)
     if inc.previous is not None:

@@ -55,8 +55,14 @@ def _mkl_rt() -> str | None:
 
 
 class LinearSolver:
-    def __init__(self, kind: str = "pardiso"):
+    def __init__(self, kind: str = "pardiso", precision: str = "double"):
+        """kind: 'pardiso', 'mumps' or 'superlu'; precision: 'double', or 'single' for PARDISO's
+        factors and solves of a symmetric tangent in single precision (unsymmetric ones, and the
+        other solvers, factorise in double either way)."""
+        if precision not in ("double", "single"):
+            raise ValueError(f"precision = {precision!r}: must be 'double' or 'single'")
         self.kind = kind
+        self.precision = precision
         self._pardiso = None
         self._analysed = False
         self.timings = {"factorize": 0.0, "solve": 0.0}
@@ -102,11 +108,12 @@ class LinearSolver:
                 self._ia = (given.indptr + 1).astype(np.int32)
                 self._ja = (given.indices + 1).astype(np.int32)
                 # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
-                self._analyse(-2 if symmetric else 11, given.data)
-            err = self._call(22, given.data, np.zeros(given.shape[0]))[1]
+                self._analyse(-2 if symmetric else 11, self._real(given.data, symmetric))
+            data = self._real(given.data, symmetric)
+            err = self._call(22, data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
-            self._data = given.data
+            self._data = data
             self._sol = None  # solve() calls _pardiso_solve (a bound method here would be a cycle)
         elif self.kind == "mumps":
             if self._pattern is not given.indptr:
@@ -181,6 +188,18 @@ class LinearSolver:
              iparm.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)))
         ps.iparm[:] = iparm
         ps.iparm[0] = 1
+        if self.single and mtype == -2:
+            # Single factors round at 6e-8, and on a soft coil that shows in the solution at
+            # 1e-4: what would be rounding in double becomes a difference a resumed run must not
+            # have. So one thread's triangular solves, whose sums come in the same order every
+            # call (the parallel ones differed by up to 7e-6 between calls; at one thread the
+            # factorisation is as fast). An unsymmetric tangent stays in double: its analysis
+            # scales and matches by the values it is given (the state where the pattern last
+            # grew, which a resumed run does not have), and without them the single factors of
+            # the heated default coil's tangent, factorised as unsymmetric, took GMRES 25
+            # iterations to a residual of 1e-3 instead of 1 (measured 2026-12-20).
+            ps.iparm[27] = 1
+            ps.iparm[24] = 1
         # MKL counts the factors' nonzeros and flops only where these are -1 on entry
         ps.iparm[17] = ps.iparm[18] = -1
 
@@ -190,20 +209,32 @@ class LinearSolver:
         import ctypes
 
         ps = self._pardiso
-        b = np.ascontiguousarray(b, dtype=np.float64)
+        real = np.float32 if ps.iparm[27] == 1 else np.float64
+        if a.dtype != real:  # a call with another precision's data would read it as garbage
+            raise ValueError(f"PARDISO set up for {np.dtype(real)}, given {a.dtype} matrix data")
+        b = np.ascontiguousarray(b, dtype=real)
         x = np.zeros_like(b)
         err = ctypes.c_int32(0)
         i32 = ctypes.POINTER(ctypes.c_int32)
-        f64 = ctypes.POINTER(ctypes.c_double)
+        fp = ctypes.POINTER(ctypes.c_float if real is np.float32 else ctypes.c_double)
         ps._mkl_pardiso(ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])),
                         ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
                         ctypes.byref(ctypes.c_int32(ps.mtype)), ctypes.byref(ctypes.c_int32(phase)),
-                        ctypes.byref(ctypes.c_int32(len(self._ia) - 1)), a.ctypes.data_as(f64),
+                        ctypes.byref(ctypes.c_int32(len(self._ia) - 1)), a.ctypes.data_as(fp),
                         self._ia.ctypes.data_as(i32), self._ja.ctypes.data_as(i32),
                         ps.perm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(1)),
                         ps.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(0)),
-                        b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
-        return x, err.value
+                        b.ctypes.data_as(fp), x.ctypes.data_as(fp), ctypes.byref(err))
+        return x.astype(np.float64, copy=False), err.value
+
+    @property
+    def single(self) -> bool:
+        """Whether PARDISO factorises symmetric tangents in single precision."""
+        return self.precision == "single" and self.kind == "pardiso"
+
+    def _real(self, values: np.ndarray, symmetric: bool) -> np.ndarray:
+        """A matrix's values in the precision PARDISO factorises it in."""
+        return values.astype(np.float32) if self.single and symmetric else values
 
     def _pardiso_solve(self, rhs: np.ndarray) -> np.ndarray:
         x, err = self._call(33, self._data, rhs)
@@ -249,7 +280,8 @@ class LinearSolver:
         outside Python's and is not freed with the object, so a process that runs many models
         (a study's Dask worker) would otherwise keep every run's factors."""
         if self._pardiso is not None and self._analysed:
-            self._call(-1, np.zeros(len(self._ja)), np.zeros(len(self._ia) - 1))
+            self._call(-1, np.zeros(len(self._ja), np.float32 if self._pardiso.iparm[27] == 1 else float),
+                       np.zeros(len(self._ia) - 1))
         if self._mumps is not None and self._analysed:
             self._mumps = type(self._mumps)()  # a fresh context; the old one frees its memory
         self._analysed = False

@@ -31,6 +31,9 @@ class Increment:
     state: State  #: the converged state
     previous: tuple[float, State] | None = None  #: (value, state) of the increment before it in
     #: the same step: the path predictor's memory, which a checkpoint keeps
+    pattern: np.ndarray | None = None  #: what the sparse pattern has grown by for contact
+    #: (SolidModel.pattern_keys), which a checkpoint keeps: a resumed run then factorises the
+    #: same matrices as the uninterrupted one, to the last bit
 
     @property
     def evaluation(self) -> Any:
@@ -87,7 +90,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
     """
     cfg = model.config
     ld, opts = cfg.loading, cfg.solver
-    solver = solver or LinearSolver(opts.linear_solver)
+    solver = solver or LinearSolver(opts.linear_solver, opts.factor_precision)
     timings = timings if timings is not None else Timings()
     state = state or model.initial_state()
 
@@ -125,7 +128,8 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                 if status.converged:
                     previous = (x, state)
                     state, x = model.commit(new), (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
-                    inc = Increment(step, x, T, P, status, state, previous)
+                    inc = Increment(step, x, T, P, status, state, previous,
+                                    model.pattern_keys())
                     for observer in observers:
                         observer.on_increment(inc)
                     if cuts:

@@ -34,11 +34,8 @@ RTOL = 1e-6
 COARSE_HOMOCHIRAL = -2.9768673357197746
 COARSE_HETEROCHIRAL = -20.4742666018069
 COARSE_PEAK = 1.4661778263977703  # the homochiral coil at 43 °C
-# The twist sweep with PARDISO's factors in single precision (the default since 2026-12-20; with
-# double factors 30°'s stroke was -3.31127516490129, 2.4e-6 relative away: a stroke near zero
-# shows Newton's tolerance relatively larger, the other angles moved by at most 1.1e-7)
-COARSE_TWIST = {0.0: -13.006658488530165, 15.0: -8.440044421365402, 30.0: -3.311283079871641,
-                42.0: 0.3466747104629408}
+COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,
+                42.0: 0.3466744958172793}
 COARSE_MAX_DISPLACEMENT = 0.26578964564676855  # read_back's coil (the homochiral one) at 60 °C
 # The paper's validation coil (the default config) at 122 °C.
 DEFAULT_STROKE_122 = 13.17484106792303

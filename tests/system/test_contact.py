@@ -95,8 +95,10 @@ def test_heated_homochiral_coil_closes_instead_of_interpenetrating(tmp_path):
 
 def test_a_run_resumed_while_its_turns_touch_repeats_the_uninterrupted_numbers(tmp_path):
     # The checkpoint keeps what the sparse pattern has grown by for contact: the resumed run then
-    # factorises the same matrices (the same ordering, and PARDISO's single-precision factors the
-    # same to the last bit) as the uninterrupted one, whose pattern holds every pair met so far
+    # factorises the same matrices (the same ordering, so the same factors to the last bit) as
+    # the uninterrupted one, whose pattern holds every pair met so far. Single-precision factors
+    # make a difference visible: with a pattern rebuilt from the resumed state alone the lengths
+    # differed by 2e-11 mm (in double, by less than the 1e-12 asked)
     import copy
     import shutil
 
@@ -107,6 +109,7 @@ def test_a_run_resumed_while_its_turns_touch_repeats_the_uninterrupted_numbers(t
 
     doc = copy.deepcopy(CLOSING)
     doc["loading"]["T_end"] = 80.0
+    doc["solver"] = {"factor_precision": "single"}
     cfg = config_from_dict(doc)
     ck, mid = tmp_path / "checkpoint.npz", tmp_path / "mid.npz"
 

@@ -292,12 +292,14 @@ class Solver(_Section):
     linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
                             "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
                             ("choice", ["pardiso", "mumps", "superlu"]))
-    factor_precision: str = _f("single", "'single' or 'double': the precision of PARDISO's factors and "
-                               "their solves (MUMPS and SuperLU factorise in double). Residuals, "
-                               "tangents, GMRES and the tolerances are double either way; single "
-                               "factors solve Newton's steps to about 1e-4 of the residual, and "
-                               "cost 0.6× the time and half the memory (docs/model.md)",
-                               ("choice", ["single", "double"]))
+    factor_precision: str = _f("double", "'double' or 'single': the precision of PARDISO's factors of "
+                               "a symmetric tangent and of their solves (unsymmetric tangents, MUMPS "
+                               "and SuperLU: double). Residuals, tangents, GMRES and the tolerances "
+                               "are double either way. Single factors cost about 0.6× the time and "
+                               "half the memory, but solve a soft coil's steps only to 1e-4–5e-2 of "
+                               "the residual: the parametric coil ran 17 % faster, a 20-annulus "
+                               "section 1.6× slower (docs/verification.md)",
+                               ("choice", ["double", "single"]))
 
 @dataclass(frozen=True)
 class Output(_Section):

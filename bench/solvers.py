@@ -2,10 +2,15 @@
 factorisation and solve time, peak memory of each, for the solvers installed here.
 
     python bench/solvers.py [--per-turn K] [--around A]
+    python bench/solvers.py --parametric [--partitions N]
 
 PARDISO (pypardiso, MKL) symmetric indefinite, first factorisation (analysis + numeric) and a
-re-factorisation reusing the analysis; SciPy SuperLU (COLAMD / MMD orderings). CHOLMOD
-(scikit-sparse) and MUMPS (python-mumps) are measured when importable.
+re-factorisation reusing the analysis, in double and in single precision
+(`solver.factor_precision`), with the GMRES iterations that single factors need to reach 1e-3
+and 1e-6 (what a Newton step asks of them); SciPy SuperLU (COLAMD / MMD orderings). CHOLMOD
+(scikit-sparse) and MUMPS (python-mumps) are measured when importable. --parametric: the
+studies' parametric coil (D = 3.36 mm, d = 1 mm, p = 2 mm, α_f = 42°, unloaded) instead of the
+default coil, with `twist.partitions` annuli.
 """
 
 from __future__ import annotations
@@ -18,37 +23,52 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from tcpa.config import Mesh, default_config
+from tcpa.config import Mesh, config_from_dict, default_config
 from tcpa.fem.assembly import State
 from tcpa.fem.model import build_model
 from tcpa.solve.linear import LinearSolver
+from tcpa.solve.newton import _gmres
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--per-turn", type=int, default=16)
     ap.add_argument("--around", type=int, default=8)
+    ap.add_argument("--parametric", action="store_true")
+    ap.add_argument("--partitions", type=int, default=5)
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
     cfg = default_config()
-    cfg = cfg.replace(mesh=Mesh(around=args.around, per_turn=args.per_turn))
+    if args.parametric:
+        cfg = config_from_dict({"geometry": {"coil_diameter": 3.36, "fiber_diameter": 1.0, "pitch": 2.0},
+                                "twist": {"surface_angle": 42.0, "partitions": args.partitions},
+                                "loading": {"load": 0.0}})
+    else:
+        cfg = cfg.replace(mesh=Mesh(around=args.around, per_turn=args.per_turn))
     model = build_model(cfg)
     st = model.structure
     C, E = model.material_arrays(80.0)
-    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1))
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E,
+                    model.load_vector(0.0 if args.parametric else 0.1))
     r, data = a.residual, a.tangent
     full, upper = st.matrix(data), st.upper_matrix(data)
     b = -r
     print(f"matrix: {st.n_dofs} DOF, {full.nnz} nonzeros (upper {upper.nnz})")
     rows = []
-    ls = LinearSolver("pardiso")
-    for label in ("PARDISO first (analysis + factor)", "PARDISO re-factor (analysis reused)"):
-        t0 = time.perf_counter()
-        ls.factorize(upper, full)
-        t1 = time.perf_counter()
-        x = ls.solve(b, refine=0)
-        t2 = time.perf_counter()
-        rows.append((label, t1 - t0, t2 - t1, np.linalg.norm(full @ x - b) / np.linalg.norm(b)))
+    for precision in ("double", "single"):
+        ls = LinearSolver("pardiso", precision)
+        for label in ("first (analysis + factor)", "re-factor (analysis reused)"):
+            t0 = time.perf_counter()
+            ls.factorize(upper, full)
+            t1 = time.perf_counter()
+            x = ls.solve(b, refine=0)
+            t2 = time.perf_counter()
+            rows.append((f"PARDISO {precision} {label}", t1 - t0, t2 - t1,
+                         np.linalg.norm(full @ x - b) / np.linalg.norm(b)))
+        if precision == "single":
+            its = [_gmres(full, b, ls.precondition, tol, 100)[1] for tol in (1e-3, 1e-6)]
+            print(f"GMRES on single factors: {its[0]} iterations to 1e-3, {its[1]} to 1e-6")
+        ls.release()
     for order in ("COLAMD", "MMD_AT_PLUS_A"):
         t0 = time.perf_counter()
         try:

@@ -111,7 +111,7 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
             state = recorder.last.state
         curve = recorder.curve()
         summary = _summary(cfg, resolved, key, model, curve, recorder, completed, failure, timings,
-                           solver.kind, t_setup, time.perf_counter() - t_start)
+                           solver, t_setup, time.perf_counter() - t_start)
         result = Result(curve, summary, resolved, model, state,
                         recorder.fields if keep_fields else None, recorder.last, key)
         for obs in chain:
@@ -123,7 +123,7 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     return result
 
 
-def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, timings, solver_kind,
+def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, timings, solver,
              t_setup, wall) -> dict:
     st = model.structure
     heat = curve[(curve["step"] == 2) & curve["stroke_percent"].notna()]
@@ -142,8 +142,8 @@ def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, tim
                       "newton_iterations": timings.iterations,
                       "factorizations": timings.factorizations,
                       "gmres_iterations": timings.krylov_iterations},
-        "linear_solver": solver_kind,
-        "factor_precision": cfg.solver.factor_precision if solver_kind == "pardiso" else "double",
+        "linear_solver": solver.kind,
+        "factor_precision": "single" if solver.single else "double",
         "peak_rss_mb": _peak_rss_mb(),
         "length_initial_mm": recorder.L0,
         "length_loaded_mm": recorder.L_loaded,

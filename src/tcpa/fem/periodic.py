@@ -219,11 +219,15 @@ class PeriodicStructure:
             Js.data = np.ones_like(Js.data)
             Ps = (Js.T @ S @ Js).tocoo()
             keys.append(Ps.row.astype(np.int64) * self.n_dofs + Ps.col)
-        new = np.setdiff1d(np.concatenate(keys), self._keys)
+        self._grow(np.concatenate(keys))
+        return P.row, P.col, P.data
+
+    def _grow(self, keys: np.ndarray) -> None:
+        """Add the reduced entries keys (row · n_dofs + col) to the pattern where it lacks them."""
+        new = np.setdiff1d(keys, self._keys)
         if len(new):
             self._extra_keys = np.union1d(self._extra_keys, new)
             self._pattern()
-        return P.row, P.col, P.data
 
     @property
     def pattern_keys(self) -> np.ndarray:
@@ -233,10 +237,7 @@ class PeriodicStructure:
     def restore_pattern(self, keys: np.ndarray) -> None:
         """Grow the pattern by the entries of pattern_keys (a resumed run's pattern is then the
         uninterrupted run's)."""
-        new = np.setdiff1d(np.asarray(keys, dtype=np.int64), self._extra_keys)
-        if len(new):
-            self._extra_keys = np.union1d(self._extra_keys, new)
-            self._pattern()
+        self._grow(np.asarray(keys, dtype=np.int64))
 
     def _positions(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """The pattern's positions of reduced entries (rows, cols)."""

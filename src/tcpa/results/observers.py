@@ -187,7 +187,7 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     arrays.update(key=np.array(key), L_loaded=np.array([] if L_loaded is None else [L_loaded]),
                   step=np.array(inc.step), value=np.array(inc.value), u=state.u, u_ref=state.u_ref,
                   psi=state.psi, n_fields=np.array(n_fields))
-    if getattr(inc, "pattern", None) is not None:
+    if inc.pattern is not None:
         arrays.update(pattern_keys=inc.pattern)
     if state.history is not None:  # friction anchors: resuming continues from the same ones
         arrays.update(anchor_keys=state.history.keys, anchor_xi=state.history.xi)

@@ -102,14 +102,14 @@ class LinearSolver:
         symmetric = upper is not None
         given = upper if symmetric else full
         if self.kind == "pardiso":
+            data = given.data.astype(np.float32) if self.single and symmetric else given.data
             if self._pattern is not given.indptr:  # a new pattern: 1-based index arrays, once
                 self.release()  # the old pattern's factors and analysis
                 self._pattern = given.indptr
                 self._ia = (given.indptr + 1).astype(np.int32)
                 self._ja = (given.indices + 1).astype(np.int32)
                 # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
-                self._analyse(-2 if symmetric else 11, self._real(given.data, symmetric))
-            data = self._real(given.data, symmetric)
+                self._analyse(-2 if symmetric else 11, data)
             err = self._call(22, data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
@@ -209,7 +209,7 @@ class LinearSolver:
         import ctypes
 
         ps = self._pardiso
-        real = np.float32 if ps.iparm[27] == 1 else np.float64
+        real = self._dtype
         if a.dtype != real:  # a call with another precision's data would read it as garbage
             raise ValueError(f"PARDISO set up for {np.dtype(real)}, given {a.dtype} matrix data")
         b = np.ascontiguousarray(b, dtype=real)
@@ -232,9 +232,10 @@ class LinearSolver:
         """Whether PARDISO factorises symmetric tangents in single precision."""
         return self.precision == "single" and self.kind == "pardiso"
 
-    def _real(self, values: np.ndarray, symmetric: bool) -> np.ndarray:
-        """A matrix's values in the precision PARDISO factorises it in."""
-        return values.astype(np.float32) if self.single and symmetric else values
+    @property
+    def _dtype(self):
+        """The precision PARDISO is set up for on the present pattern (iparm(28))."""
+        return np.float32 if self._pardiso.iparm[27] == 1 else np.float64
 
     def _pardiso_solve(self, rhs: np.ndarray) -> np.ndarray:
         x, err = self._call(33, self._data, rhs)
@@ -280,8 +281,7 @@ class LinearSolver:
         outside Python's and is not freed with the object, so a process that runs many models
         (a study's Dask worker) would otherwise keep every run's factors."""
         if self._pardiso is not None and self._analysed:
-            self._call(-1, np.zeros(len(self._ja), np.float32 if self._pardiso.iparm[27] == 1 else float),
-                       np.zeros(len(self._ia) - 1))
+            self._call(-1, np.zeros(len(self._ja), self._dtype), np.zeros(len(self._ia) - 1))
         if self._mumps is not None and self._analysed:
             self._mumps = type(self._mumps)()  # a fresh context; the old one frees its memory
         self._analysed = False

@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 from tcpa.config import Config, Solver
-from tcpa.fem.assembly import State, Structure, left_jacobian, rotation_matrix, rotation_vector
+import scipy.sparse as sp
+
+from tcpa.fem.assembly import (State, Structure, left_jacobian, rotation_matrix, rotation_vector,
+                               transpose_positions)
 from tcpa.fem.model import Equilibrium
 from tcpa.solve.linear import LinearSolver
 from tcpa.solve.newton import Timings, newton
@@ -76,3 +79,41 @@ def test_rigid_end_with_finite_rotation_moves_body_rigidly(straight_mesh):
     exact = st.u_ref + (mesh.nodes - S.reference_point) @ R.T - (mesh.nodes - S.reference_point)
     assert np.abs(new.u - exact).max() < 1e-8
     assert np.abs(exact).max() > 0.3  # a large motion, not a trivial one
+
+
+def test_transpose_positions_give_the_transposes_values():
+    rng = np.random.default_rng(3)
+    A = sp.random(30, 30, density=0.15, random_state=rng)
+    A = sp.csr_matrix(A + A.T + sp.eye(30))  # a symmetric pattern
+    A.data = rng.normal(size=A.nnz)  # with unsymmetric values
+    A.sort_indices()
+    t = transpose_positions(A.indices, A.indptr)
+    T = sp.csr_matrix((A.data[t], A.indices, A.indptr), shape=A.shape)
+    assert np.array_equal(T.toarray(), A.toarray().T)
+    B = sp.csr_matrix(np.triu(np.ones((4, 4))))  # not structurally symmetric
+    with pytest.raises(ValueError, match="not structurally symmetric"):
+        transpose_positions(B.indices, B.indptr)
+
+
+def test_the_symmetric_part_of_calculix_law_tangent(helix_mesh):
+    # CalculiX's thermal kinematics (gradient_split) give an unsymmetric tangent; the problem
+    # offers its symmetric part's upper triangle for a symmetric factorisation, and the
+    # symmetric law offers none (its tangent is factorised as it is)
+    _, mesh = helix_mesh
+    blocks = blocks_of(mesh)
+    ref = mesh.nodes[mesh.node_groups["bottom"]].mean(axis=0)
+    fixed = np.array([False] * 5 + [True])
+    mats = [_material(b, 80.0, np.array([-0.005, 0.02, 0.02])) for b in blocks]
+    C, E = [m[0] for m in mats], [m[1] for m in mats]
+    f = np.array([0.0, 0.0, -0.1])
+    split = Structure(mesh.nodes, blocks, mesh.node_groups["top"], mesh.node_groups["bottom"], ref,
+                      fixed, gradient_split=True)
+    st = split.update(State(np.zeros_like(mesh.nodes)), 0.02 * np.random.default_rng(0).normal(size=split.n_dofs))
+    eq = Equilibrium(split, C, E, f)
+    data = eq.evaluate(st, True).tangent
+    K = split.matrix(data).toarray()
+    assert np.abs(K - K.T).max() > 1e-6 * np.abs(K).max()
+    upper = eq.symmetric_part(data)
+    assert np.allclose(upper.toarray(), np.triu(0.5 * (K + K.T)), rtol=0, atol=1e-13 * np.abs(K).max())
+    sym = Equilibrium(_structure(mesh)[0], C, E, f)
+    assert sym.symmetric_part(sym.evaluate(st, True).tangent) is None

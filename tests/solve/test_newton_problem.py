@@ -4,6 +4,7 @@ shortened where a unilateral constraint's gap would be overrun."""
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from tcpa.solve.linear import LinearSolver
 from tcpa.solve.newton import Timings, _progressing, newton
@@ -228,3 +229,60 @@ def test_modified_newton_keeps_a_gmres_tangent_by_gmres():
     big = [k for k, r in enumerate(plain.residuals) if r > 1e-4]
     assert len(big) >= 4
     assert [st.residuals[k] for k in big] == pytest.approx([plain.residuals[k] for k in big], rel=1e-2)
+
+
+class Unsymmetric:
+    """r(x) = A (x - t) + (x - t)³ with A = S + W: S symmetric positive definite, W skew (scaled
+    by `skew`); its tangent A + 3 diag((x - t)²) is unsymmetric, and the problem offers the upper
+    triangle of its symmetric part, as CalculiX's thermal law does (Equilibrium.symmetric_part)."""
+
+    max_penetration, active_gap, conservative = np.inf, -np.inf, False
+
+    def __init__(self, skew: float, n: int = 12):
+        rng = np.random.default_rng(1)
+        B = rng.normal(size=(n, n))
+        W = rng.normal(size=(n, n))
+        self.A = B @ B.T + n * np.eye(n) + skew * (W - W.T)
+        self.t = rng.normal(size=n)
+
+    def evaluate(self, state, want_tangent):
+        d = state.x - self.t
+        K = self.A + np.diag(3 * d**2) if want_tangent else None
+        return ToyEvaluation(self.A @ d + d**3, K, float("nan"))
+
+    def update(self, state, du, step):
+        return ToyState(state.x + step * du)
+
+    def matrices(self, K):
+        return None, sp.csr_matrix(K)
+
+    def symmetric_part(self, K):
+        return sp.csr_matrix(np.triu(0.5 * (K + K.T)))
+
+
+class Recording(LinearSolver):
+    """PARDISO, recording whether each factorisation was of a symmetric matrix."""
+
+    def __init__(self):
+        super().__init__("pardiso")
+        self.kinds = []
+
+    def factorize(self, upper, full):
+        self.kinds.append("symmetric" if upper is not None else "unsymmetric")
+        super().factorize(upper, full)
+
+
+@pytest.mark.parametrize("skew, krylov, kinds", [
+    (0.05, 15, {"symmetric"}),  # nearly symmetric: its symmetric part's factors do
+    (5.0, 2, {"symmetric", "unsymmetric"}),  # GMRES fails on them: the tangent's own after all
+    (0.05, 0, {"unsymmetric"}),  # no GMRES to correct them: never
+])
+def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, krylov, kinds):
+    p = Unsymmetric(skew)
+    solver = Recording()
+    opts = toy_config(krylov_iterations=krylov, krylov_min_gflop=0.0, refactor_ratio=0.3).solver
+    new, status = newton(p, ToyState(p.t + 0.5), opts, solver, Timings())
+    assert status.converged
+    assert new.x == pytest.approx(p.t, abs=1e-9)
+    assert set(solver.kinds) == kinds
+    solver.release()

@@ -175,6 +175,7 @@ class Structure:
         dof_map[sl] = -2 - (3 * slave_pos[self.rigid][:, None] + np.arange(3)).ravel()
         self.dof_map = dof_map
         self.contact = contact
+        self._transpose, self._transpose_of = None, None  # symmetric_part's positions, and their pattern
         self._status = status
         nfn = 0 if contact is None else contact.surface.faces.shape[1]
         self._contact_keys = np.zeros(0, dtype=np.int64)  # sf · n_faces + mf, sorted
@@ -391,6 +392,12 @@ class Structure:
                          float(np.sqrt(squares / max(entries, 1))),
                          None if cr is None else np.unique(cr.point))
 
+    def symmetric_part(self, data: np.ndarray) -> np.ndarray:
+        """The values of (K + Kᵀ)/2 for a tangent's values (aligned with self.indices)."""
+        if self._transpose_of is not self.indptr:  # a new pattern
+            self._transpose, self._transpose_of = transpose_positions(self.indices, self.indptr), self.indptr
+        return 0.5 * (data + data[self._transpose])
+
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no
         validation or copy of the pattern); symmetric unless gradient_split."""
@@ -399,6 +406,18 @@ class Structure:
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """Its upper triangle, diagonal included (PARDISO's symmetric input)."""
         return csr_view(self.n_dofs, data[self.upper], self.upper_indices, self.upper_indptr)
+
+
+def transpose_positions(indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+    """For a structurally symmetric CSR pattern with sorted rows, the position of entry (j, i)
+    for each entry (i, j): data[transpose_positions(...)] are the transpose's values."""
+    n = len(indptr) - 1
+    m = sp.csr_matrix((np.arange(len(indices), dtype=np.float64), indices, indptr), shape=(n, n))
+    t = m.T.tocsr()
+    t.sort_indices()
+    if not (np.array_equal(t.indptr, indptr) and np.array_equal(t.indices, indices)):
+        raise ValueError("the sparse pattern is not structurally symmetric")
+    return t.data.astype(np.int64)
 
 
 def csr_view(n: int, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> sp.csr_matrix:

@@ -13,9 +13,10 @@ With gradient_split (CalculiX 2.20's thermal kinematics, for like-for-like compa
 thermal strain tensor ε (Eth holds it, engineering shears) is subtracted from the displacement
 gradient instead: E_e = ((F - ε)ᵀ(F - ε) - I)/2, S = C : E_e, still f_a = ∫ B_a(F)ᵀ S dV. That law
 is neither objective nor derived from a potential: the kernel returns its exact, unsymmetric
-tangent B(F)ᵀ C B(F - ε) + (∇N_a · S ∇N_b) I (solved with an unsymmetric factorisation) and a NaN
-energy (the line search falls back to the residual norm). Its symmetric part alone made Newton
-converge linearly and stall on a five-turn coil near 103 °C.
+tangent B(F)ᵀ C B(F - ε) + (∇N_a · S ∇N_b) I and a NaN energy (the line search falls back to the
+residual norm). Its symmetric part alone, as the tangent, made Newton converge linearly and stall
+on a five-turn coil near 103 °C; Newton factorises that part but solves with this tangent by GMRES
+on its factors (tcpa.solve.newton), and factorises this tangent itself where GMRES fails.
 """
 
 from __future__ import annotations

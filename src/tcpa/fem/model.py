@@ -68,6 +68,16 @@ class Equilibrium:
     def update(self, state: State, du: np.ndarray, step: float) -> State:
         return self.structure.update(state, du, step)
 
+    def symmetric_part(self, tangent: np.ndarray):
+        """The upper triangle of the tangent's symmetric part (K + Kᵀ)/2 where the tangent is
+        unsymmetric only by CalculiX's thermal kinematics (thermal_measure = 'gradient': its
+        skew part is small), else None. Newton factorises it in place of the tangent and solves
+        with the tangent itself by GMRES on those factors (tcpa.solve.newton)."""
+        st = self.structure
+        if st.symmetric or (st.contact is not None and st.contact.friction > 0.0):
+            return None
+        return st.upper_matrix(st.symmetric_part(tangent))
+
     def matrices(self, tangent: np.ndarray):
         st = self.structure
         return (st.upper_matrix(tangent) if st.symmetric else None), st.matrix(tangent)

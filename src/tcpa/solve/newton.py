@@ -58,6 +58,12 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     first solved with by GMRES (up to opts.krylov_iterations, preconditioned by the factors held)
     and factorised only where GMRES does not reach KRYLOV_RTOL; the iterations that keep it
     solve with it by GMRES too (so that the ratio and active-set rules judge the tangent in use).
+    Where the tangent is unsymmetric but the problem offers its symmetric part
+    (problem.symmetric_part: CalculiX's thermal law, whose skew part is small) and
+    opts.krylov_iterations > 0, that part is factorised in its place (a symmetric factorisation,
+    0.6× the unsymmetric one's time) and the step solved with the tangent itself by GMRES on its
+    factors; the iterations that keep those factors solve with them alone (the ratio rule judges
+    them). Where GMRES fails on such factors, the rest of the call factorises the tangent itself.
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
@@ -78,6 +84,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     it = 0
     krylov = False  #: whether a new tangent is tried by GMRES on this call's factors first
     in_use = None  #: (upper or None, full) matrices of the tangent in use
+    tangent_data = None  #: its values
+    approx = False  #: whether the factors held are of its symmetric part (problem.symmetric_part)
+    exact = False  #: whether GMRES failed on such factors: factorise unsymmetric tangents themselves
     by_gmres = False  #: whether it is applied by GMRES (else: it is the factorised one)
     while it < limit:
         it += 1
@@ -87,23 +96,32 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         try:
             factorise = False
             if data is not None:  # a new tangent: GMRES on this call's factors, or factorised
-                in_use, by_gmres = problem.matrices(data), krylov
+                in_use, by_gmres, tangent_data = problem.matrices(data), krylov, data
                 factorise = not krylov
             du = None
             if by_gmres:
-                tg = time.perf_counter()
-                du, k = _gmres(in_use[1], -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
-                solver.timings["solve"] += time.perf_counter() - tg
-                status.krylov_iterations += k
-                timings.krylov_iterations += k
+                du = _krylov_step(in_use[1], r, solver, opts, status, timings)
                 if du is None:  # GMRES did not converge: factorise the tangent in use after all
                     by_gmres, factorise = False, True
+                    exact = exact or approx
             if factorise:
-                solver.factorize(*in_use)
+                # an unsymmetric tangent whose symmetric part is close to it: factorise that part
+                # (symmetric, cheaper) and solve with the tangent itself by GMRES on its factors
+                part = None if exact or in_use[0] is not None or opts.krylov_iterations == 0 else \
+                    getattr(problem, "symmetric_part", lambda d: None)(tangent_data)
+                approx = part is not None
+                solver.factorize(*((part, in_use[1]) if approx else in_use))
                 status.factorizations += 1
                 timings.factorizations += 1
                 krylov = (opts.krylov_iterations > 0
                           and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
+                if approx:
+                    du = _krylov_step(in_use[1], r, solver, opts, status, timings)
+                    if du is None:  # those factors do not do here: the tangent's own for this call
+                        exact, approx = True, False
+                        solver.factorize(*in_use)
+                        status.factorizations += 1
+                        timings.factorizations += 1
             if du is None:
                 du = solver.solve(-r)
         except LinearSolveError as exc:
@@ -171,6 +189,18 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)
+
+
+def _krylov_step(A, r: np.ndarray, solver: LinearSolver, opts: Solver, status: NewtonStatus,
+                 timings: Timings):
+    """The step A du = -r by GMRES preconditioned by the factors held (to KRYLOV_RTOL, at most
+    opts.krylov_iterations), its time counted as the solver's; None where it does not converge."""
+    tg = time.perf_counter()
+    du, k = _gmres(A, -r, solver.precondition, KRYLOV_RTOL, opts.krylov_iterations)
+    solver.timings["solve"] += time.perf_counter() - tg
+    status.krylov_iterations += k
+    timings.krylov_iterations += k
+    return du
 
 
 def _stalled(state, status: NewtonStatus, best, opts: Solver, accept: bool):

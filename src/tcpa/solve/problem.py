@@ -49,6 +49,9 @@ class Problem(Protocol):
     def update(self, state: Any, du: np.ndarray, step: float) -> Any:
         """A new state: state advanced by step × the reduced correction du."""
 
+    # optional: symmetric_part(tangent) -> the upper triangle of (K + Kᵀ)/2 of an unsymmetric
+    # tangent close to symmetric, which Newton may factorise in its place (tcpa.solve.newton), or None
+
     def matrices(self, tangent: Any) -> tuple[Any, Any]:
         """(upper triangle or None when the tangent is not symmetric, full matrix) for the
         linear solver."""

@@ -125,3 +125,18 @@ def test_variants_are_labelled_in_the_papers_terms():
     assert variant_label(load_study("cte"), "a") == "CTE (a)"
     assert variant_label(load_study("isometric"), "e05") == "ε = 5 %"
     assert variant_label(load_study("twist"), "nonexistent") == "nonexistent"
+
+
+def test_the_dearest_variants_are_sent_first():
+    # the partition study's finest section is its dearest run (633 s against 90 s for the
+    # coarsest in `tcpa study all`): sent first, it does not run alone at the end
+    from tcpa.config import config_from_dict, resolve
+    from tcpa.studies import estimated_cost
+
+    study = load_study("partitions")
+    cost = {v.name: estimated_cost(resolve(config_from_dict(study.config_doc(v)))) for v in study.variants}
+    assert cost["n20"] > cost["n10"] > cost["n5"]
+    assert cost["n20"] / cost["n5"] == pytest.approx(4**1.5)
+    loads = load_study("load_stroke")
+    costs = {estimated_cost(resolve(config_from_dict(loads.config_doc(v)))) for v in loads.variants}
+    assert len(costs) == 1  # the same mesh and increments: their study order stands

@@ -161,6 +161,18 @@ def physics_key(cfg) -> str:
     return config_hash(cfg)
 
 
+def estimated_cost(cfg) -> float:
+    """A variant's relative cost from its resolved config (cfg), to send the dearest first, so
+    that a study does not end with one long variant running alone: its cross-section's cells to
+    the power 1.5 (a factorisation's work grows faster than the DOF where the section is refined:
+    6.7, 31.5 and 116 GFlop for 5, 10 and 20 annuli, 90, 200 and 633 s in `tcpa study all`), times
+    its cells along the fiber and its increments."""
+    m, ld = cfg.mesh, cfg.loading
+    section = m.around * m.per_annulus * cfg.twist.partitions
+    heating = abs(ld.T_end - ld.T0) / ld.temperature_step * (2 if ld.cycle else 1)
+    return float(section) ** 1.5 * cfg.geometry.turns * m.per_turn * (ld.load_increments + heating)
+
+
 def copy_variant(primary: dict, src: Path, dst: Path, source_name: str) -> dict:
     """A variant whose resolved config is that of another (already run, `primary` its result):
     its files are copied from src to dst on the client rather than computed again."""
@@ -254,7 +266,7 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
         # variants of the same resolved config (one study's base case is another's variant) run
         # once and the others copy its files; the rest run on the workers, each sent with the
         # files of its interrupted run if there is one.
-        futures, first, copies = {}, {}, {}
+        futures, first, copies, pending = {}, {}, {}, []
         for study, name, doc, folder in tasks:
             resolved = resolve(config_from_dict(doc))
             key, group = config_hash(resolved), physics_key(resolved)
@@ -267,6 +279,9 @@ def run_studies(studies: list[Study], out_dir: str | Path, extra: dict | None = 
                 record(study, name, {"status": "reused", "key": key, "wall_s": 0.0, "summary": s})
                 continue
             prior = pack(folder) if (folder / "checkpoint.npz").exists() else None
+            pending.append((-estimated_cost(resolved), len(pending), study, name, doc, folder, key, group, prior))
+        for *_, study, name, doc, folder, key, group, prior in sorted(pending, key=lambda p: p[:2]):
+            # the dearest first (the scheduler starts them in the order they are sent)
             fut = client.submit(execute_variant, doc, threads, variant_timeout, prior, fields,
                                 pure=False, retries=retries, key=f"tcpa-{study.name}-{name}-{time.time_ns()}")
             futures[fut] = (study, name, folder, key, group)

@@ -117,3 +117,18 @@ def test_a_torque_free_cell_turns_and_carries_no_torque():
     held = tcpa.simulate(_cfg(**{"loading.T_end": 122.0, "loading.temperature_step": 10.0}))
     assert held.final("rotation_deg") == 0.0
     assert res.final("stroke_percent") != pytest.approx(held.final("stroke_percent"), rel=1e-3)
+
+
+def test_calculix_law_offers_its_tangents_symmetric_part():
+    # the cell with CalculiX's thermal kinematics: an unsymmetric reduced tangent, whose
+    # symmetric part's upper triangle Newton may factorise in its place (tcpa.solve.newton)
+    m = build_model(_cfg(**{"material.thermal_measure": "gradient", "material.thermal_strain": "secant"}))
+    st = m.structure
+    rng = np.random.default_rng(5)
+    s = st.update(m.initial_state(), 1e-3 * rng.normal(size=st.n_dofs))
+    p = m.problem(80.0, 0.1)
+    data = p.evaluate(s, True).tangent
+    K = st.matrix(data).toarray()
+    assert np.abs(K - K.T).max() > 1e-6 * np.abs(K).max()
+    upper = p.symmetric_part(data).toarray()
+    assert np.allclose(upper, np.triu(0.5 * (K + K.T)), rtol=0, atol=1e-13 * np.abs(K).max())

@@ -175,7 +175,7 @@ class Structure:
         dof_map[sl] = -2 - (3 * slave_pos[self.rigid][:, None] + np.arange(3)).ravel()
         self.dof_map = dof_map
         self.contact = contact
-        self._transpose, self._transpose_of = None, None  # symmetric_part's positions, and their pattern
+        self._symmetric_part = SymmetricPart()
         self._status = status
         nfn = 0 if contact is None else contact.surface.faces.shape[1]
         self._contact_keys = np.zeros(0, dtype=np.int64)  # sf · n_faces + mf, sorted
@@ -394,9 +394,7 @@ class Structure:
 
     def symmetric_part(self, data: np.ndarray) -> np.ndarray:
         """The values of (K + Kᵀ)/2 for a tangent's values (aligned with self.indices)."""
-        if self._transpose_of is not self.indptr:  # a new pattern
-            self._transpose, self._transpose_of = transpose_positions(self.indices, self.indptr), self.indptr
-        return 0.5 * (data + data[self._transpose])
+        return self._symmetric_part(data, self.indices, self.indptr)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no
@@ -418,6 +416,19 @@ def transpose_positions(indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
     if not (np.array_equal(t.indptr, indptr) and np.array_equal(t.indices, indices)):
         raise ValueError("the sparse pattern is not structurally symmetric")
     return t.data.astype(np.int64)
+
+
+class SymmetricPart:
+    """(K + Kᵀ)/2 of a tangent's values on a structure's pattern, the transpose's positions
+    (transpose_positions) computed once per pattern (recognised by its indptr object)."""
+
+    def __init__(self):
+        self._positions, self._of = None, None
+
+    def __call__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+        if self._of is not indptr:  # a new pattern
+            self._positions, self._of = transpose_positions(indices, indptr), indptr
+        return 0.5 * (data + data[self._positions])
 
 
 def csr_view(n: int, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> sp.csr_matrix:

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .assembly import Assembled, QuadratureBlock, State, Structure, csr_view, transpose_positions
+from .assembly import Assembled, QuadratureBlock, State, Structure, SymmetricPart, csr_view
 
 __all__ = ["PeriodicStructure", "RotatingPeriodicStructure", "rotation_z", "screw_partners"]
 
@@ -62,7 +62,7 @@ class PeriodicStructure:
         self.nodes, self.blocks, self.Q, self.fraction = nodes, blocks, np.asarray(Q, float), fraction
         self.symmetric = not gradient_split
         self.contact = contact
-        self._transpose, self._transpose_of = None, None  # symmetric_part's positions, and their pattern
+        self._symmetric_part = SymmetricPart()
         self._extra_keys = np.zeros(0, dtype=np.int64)  # reduced (row · n_dofs + col) from contact
         self.gauge_node = gauge_node
         self.reference_point = nodes[gauge_node].copy()
@@ -281,9 +281,7 @@ class PeriodicStructure:
 
     def symmetric_part(self, data: np.ndarray) -> np.ndarray:
         """The values of (K + Kᵀ)/2 for a tangent's values (aligned with self.indices)."""
-        if self._transpose_of is not self.indptr:  # a new pattern
-            self._transpose, self._transpose_of = transpose_positions(self.indices, self.indptr), self.indptr
-        return 0.5 * (data + data[self._transpose])
+        return self._symmetric_part(data, self.indices, self.indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data[self._upper], self._upper_indices, self._upper_indptr)

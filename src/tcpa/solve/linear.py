@@ -4,8 +4,9 @@ non-conservative thermal law, thermal_measure = 'gradient') unsymmetric.
 'pardiso': MKL PARDISO through pypardiso's ctypes binding, matrix type -2 (real symmetric
 indefinite, Bunch–Kaufman pivoting), upper triangle only, or 11 (real unsymmetric, the full
 matrix) where an unsymmetric matrix is given (friction; for CalculiX's law Newton gives its
-tangent's symmetric part, tcpa.solve.newton, and this one only where GMRES fails on those factors); the ordering and symbolic analysis (phase 11) are
-done once per sparsity pattern and reused, each Newton iteration pays only the numerical
+tangent's symmetric part, tcpa.solve.newton, and this one only where GMRES fails on those
+factors); the ordering and symbolic analysis (phase 11) are done once per sparsity pattern and
+reused, each Newton iteration pays only the numerical
 factorisation (phase 22) and the solve (33). The ordering is approximate minimum degree or
 METIS's nested dissection, whichever PARDISO's analysis counts the fewer flops for (measured
 2026-12-20, one core: the default coil's 19 083 DOF, minimum degree, 6.13 GFlop against 6.68 and

@@ -286,3 +286,61 @@ def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, kr
     assert new.x == pytest.approx(p.t, abs=1e-9)
     assert set(solver.kinds) == kinds
     solver.release()
+
+
+class Saddled:
+    """E(x) = ½ xᵀ A x + ¼ Σ x⁴ - bᵀ x with A = [[1, 1.5], [1.5, 1]] (eigenvalues 2.5 and -0.5,
+    a positive diagonal) and b along A's unstable direction v = (1, -1)/√2: at x = 0 the tangent
+    A + 3 diag(x²) is indefinite, and the equilibria on v's line are a saddle of E near
+    x = -2|b| v and minima near ±v."""
+
+    max_penetration, active_gap, conservative = np.inf, -np.inf, True
+
+    def __init__(self, beta: float = 0.05):
+        self.A = np.array([[1.0, 1.5], [1.5, 1.0]])
+        self.b = beta * np.array([1.0, -1.0]) / np.sqrt(2.0)
+
+    def tangent(self, x):
+        return self.A + np.diag(3 * x**2)
+
+    def evaluate(self, state, want_tangent):
+        x = state.x
+        energy = float(0.5 * x @ self.A @ x + 0.25 * np.sum(x**4) - self.b @ x)
+        return ToyEvaluation(self.A @ x + x**3 - self.b, self.tangent(x) if want_tangent else None,
+                             energy)
+
+    def update(self, state, du, step):
+        return ToyState(state.x + step * du)
+
+    def matrices(self, K):
+        return sp.csr_matrix(np.triu(K)), sp.csr_matrix(K)
+
+
+def test_pardiso_counts_the_negative_eigenvalues_of_a_symmetric_matrix():
+    rng = np.random.default_rng(3)
+    Q = np.linalg.qr(rng.normal(size=(9, 9)))[0]
+    K = Q @ np.diag([-3.0, -1.0, -0.5, 0.2, 1.0, 2.0, 3.0, 4.0, 5.0]) @ Q.T
+    solver = LinearSolver("pardiso")
+    solver.factorize(sp.csr_matrix(np.triu(K)), sp.csr_matrix(K))
+    assert solver.negative_eigenvalues == 3
+    solver.factorize(None, sp.csr_matrix(K + np.triu(K, 1)))  # unsymmetric: not told
+    assert solver.negative_eigenvalues is None
+    assert LinearSolver("superlu").negative_eigenvalues is None
+    solver.release()
+
+
+@pytest.mark.parametrize("shift", [1e-4, 0.0])
+def test_an_indefinite_tangent_is_shifted_and_newton_finds_the_minimum_not_the_saddle(shift):
+    p = Saddled()
+    opts = toy_config(indefinite_shift=shift, krylov_min_gflop=0.0).solver
+    new, status = newton(p, ToyState(np.zeros(2)), opts, LinearSolver("pardiso"), Timings())
+    assert status.converged
+    assert np.linalg.norm(p.evaluate(new, False).residual) < 1e-8
+    lowest = np.linalg.eigvalsh(p.tangent(new.x))[0]
+    if shift:  # descent from the first step: the minimum on b's side, about +v
+        assert status.shifts >= 1
+        assert lowest > 0.0
+        assert new.x @ p.b > 0.0
+    else:  # the indefinite tangent's step goes uphill to the saddle
+        assert status.shifts == 0
+        assert lowest < 0.0

@@ -283,6 +283,11 @@ class Solver(_Section):
                                  "least this (PARDISO's count; 0 = wherever: the default mesh's is "
                                  "6.1, 10.6 once its turns touch, and GMRES saved about 10 % and "
                                  "26 % of those runs, docs/model.md)", real(0))
+    indefinite_shift: float = _f(1e-4, "where a symmetric tangent's factors have negative eigenvalues "
+                                 "(an increment's start on a closing coil), factorise K + σ diag|K| "
+                                 "instead, σ this and then tenfold up to 1 until they have none "
+                                 "(0 = never; PARDISO only: docs/model.md 'Solution procedure')",
+                                 real(0, 1))
     max_cutbacks: int = _f(8, "halvings of an increment before the run stops", ("int", 0, 30))
     stagnation_rtol: float = _f(1e-4, "accept an increment whose Newton iterations stall (the "
                                 "iteration limit or a two-state cycle, e.g. a contact point on a face "

@@ -246,6 +246,15 @@ class LinearSolver:
         return x
 
     @property
+    def negative_eigenvalues(self) -> int | None:
+        """Negative eigenvalues of the matrix last factorised where it is symmetric (the inertia
+        of PARDISO's LDLᵀ factors, Sylvester's law: iparm(23)); None where the solver does not
+        tell (an unsymmetric matrix, MUMPS, SuperLU)."""
+        if self.kind != "pardiso" or self._data is None or self._pardiso.mtype != -2:
+            return None
+        return int(self._pardiso.iparm[22])
+
+    @property
     def factor_gflop(self) -> float | None:
         """GFlop of a factorisation on the present pattern, as PARDISO's analysis counts them
         (None for the other solvers)."""

@@ -23,6 +23,7 @@ class Timings:
     iterations: int = 0
     factorizations: int = 0
     krylov_iterations: int = 0  #: GMRES iterations (those that ended in a factorisation included)
+    shifts: int = 0  #: factorisations of a shifted tangent (K + σ diag|K|: _shift_indefinite)
 
 
 @dataclass
@@ -36,6 +37,7 @@ class NewtonStatus:
     stagnated: bool = False  #: converged by accepting a stalled residual (see accept_stagnation)
     accepted_residual: float | None = None  #: N, the residual of the iterate accepted so
     krylov_iterations: int = 0  #: preconditioned GMRES iterations (one linear solve each)
+    shifts: int = 0  #: factorisations of a shifted tangent (counted in factorizations too)
 
 
 def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
@@ -64,6 +66,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     0.6× the unsymmetric one's time) and the step solved with the tangent itself by GMRES on its
     factors; the iterations that keep those factors solve with them alone (the ratio rule judges
     them). Where GMRES fails on such factors, the rest of the call factorises the tangent itself.
+    Where a factorised symmetric tangent has negative eigenvalues (a conservative problem,
+    opts.indefinite_shift > 0), one step is taken with factors of K + σ diag|K| instead and the
+    next iterate's tangent is factorised (_shift_indefinite).
     """
     t0 = time.perf_counter()
     ev = problem.evaluate(state, True)
@@ -88,6 +93,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     approx = False  #: whether the factors held are of its symmetric part (problem.symmetric_part)
     exact = False  #: whether GMRES failed on such factors: factorise unsymmetric tangents themselves
     by_gmres = False  #: whether it is applied by GMRES (else: it is the factorised one)
+    shifted = False  #: whether the factors held are of a shifted tangent (_shift_indefinite)
     while it < limit:
         it += 1
         status.iterations = it
@@ -96,8 +102,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         try:
             factorise = False
             if data is not None:  # a new tangent: GMRES on this call's factors, or factorised
-                in_use, by_gmres, tangent_data = problem.matrices(data), krylov, data
-                factorise = not krylov
+                # (always after a shifted step: its factors are checked for negative eigenvalues)
+                in_use, by_gmres, tangent_data = problem.matrices(data), krylov and not shifted, data
+                factorise = not by_gmres
             du = None
             if by_gmres:
                 du = _krylov_step(in_use[1], r, solver, opts, status, timings)
@@ -113,6 +120,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                 solver.factorize(*((part, in_use[1]) if approx else in_use))
                 status.factorizations += 1
                 timings.factorizations += 1
+                shifted = (not approx and in_use[0] is not None and problem.conservative
+                           and _shift_indefinite(solver, in_use, opts.indefinite_shift, status, timings))
                 krylov = (opts.krylov_iterations > 0
                           and (solver.factor_gflop or 0.0) >= opts.krylov_min_gflop)
                 if approx:
@@ -171,6 +180,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         # as where the tangent was formed (an old tangent misses the points that have come into
         # contact since, and the iterations then wander)
         keep = (opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
+                and not shifted
                 and (not ev_t.gap < problem.active_gap or _same(ev_t.active, tangent_active)))
         data = None
         if not converged and not keep:
@@ -189,6 +199,43 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)
+
+
+def _shift_indefinite(solver: LinearSolver, matrices, sigma: float, status: NewtonStatus,
+                      timings: Timings) -> bool:
+    """Where the symmetric tangent just factorised has negative eigenvalues (sigma > 0), factorise
+    K + σ D instead, D the diagonal of |K|, with σ = sigma and then tenfold up to 1 until it has
+    none. The step is then one of descent on the energy and short along the modes that made K
+    indefinite (an increment's start on a closing coil, whose thermal strain has jumped before the
+    turns have moved: the Newton step of the indefinite tangent swings the stack sideways by
+    millimetres into the turns beside it); where K is positive definite nothing changes, so the
+    iterations near the solution are Newton's. Returns whether it shifted: the step taken with
+    such factors is then the only one (the next iteration factorises its own tangent)."""
+    if sigma <= 0.0 or not (solver.negative_eigenvalues or 0) > 0:
+        return False
+    while (solver.negative_eigenvalues or 0) > 0 and sigma <= 1.0:
+        solver.factorize(*_shifted(matrices, sigma))
+        status.factorizations += 1
+        status.shifts += 1
+        timings.factorizations += 1
+        timings.shifts += 1
+        sigma *= 10.0
+    return True
+
+
+def _shifted(matrices, sigma: float):
+    """(upper, full) of K + σ diag|K| (K's upper triangle and all of it, the same patterns)."""
+    out = []
+    for m in matrices:
+        rows = np.repeat(np.arange(m.shape[0]), np.diff(m.indptr))
+        at = np.flatnonzero(m.indices == rows)
+        if len(at) != m.shape[0]:
+            raise ValueError("the tangent's pattern lacks diagonal entries")
+        shifted = m.copy()
+        shifted.indptr = m.indptr  # the same pattern object: PARDISO keeps its analysis
+        shifted.data[at] += sigma * np.abs(m.data[at])
+        out.append(shifted)
+    return tuple(out)
 
 
 def _krylov_step(A, r: np.ndarray, solver: LinearSolver, opts: Solver, status: NewtonStatus,

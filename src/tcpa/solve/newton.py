@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Solver
+from ..fem.assembly import csr_view
 from .linear import LinearSolveError, LinearSolver
 from .problem import Problem
 
@@ -213,8 +214,9 @@ def _shift_indefinite(solver: LinearSolver, matrices, sigma: float, status: Newt
     such factors is then the only one (the next iteration factorises its own tangent)."""
     if sigma <= 0.0 or not (solver.negative_eigenvalues or 0) > 0:
         return False
+    diagonals = [_diagonal_positions(m) for m in matrices]
     while (solver.negative_eigenvalues or 0) > 0 and sigma <= 1.0:
-        solver.factorize(*_shifted(matrices, sigma))
+        solver.factorize(*(_shifted(m, at, sigma) for m, at in zip(matrices, diagonals)))
         status.factorizations += 1
         status.shifts += 1
         timings.factorizations += 1
@@ -223,19 +225,21 @@ def _shift_indefinite(solver: LinearSolver, matrices, sigma: float, status: Newt
     return True
 
 
-def _shifted(matrices, sigma: float):
-    """(upper, full) of K + σ diag|K| (K's upper triangle and all of it, the same patterns)."""
-    out = []
-    for m in matrices:
-        rows = np.repeat(np.arange(m.shape[0]), np.diff(m.indptr))
-        at = np.flatnonzero(m.indices == rows)
-        if len(at) != m.shape[0]:
-            raise ValueError("the tangent's pattern lacks diagonal entries")
-        shifted = m.copy()
-        shifted.indptr = m.indptr  # the same pattern object: PARDISO keeps its analysis
-        shifted.data[at] += sigma * np.abs(m.data[at])
-        out.append(shifted)
-    return tuple(out)
+def _diagonal_positions(m) -> np.ndarray:
+    """Where a square CSR matrix's pattern holds its diagonal, row by row."""
+    rows = np.repeat(np.arange(m.shape[0]), np.diff(m.indptr))
+    at = np.flatnonzero(m.indices == rows)
+    if len(at) != m.shape[0]:
+        raise ValueError("the tangent's pattern lacks diagonal entries")
+    return at
+
+
+def _shifted(m, at: np.ndarray, sigma: float):
+    """m + σ diag|m| (at: its diagonal's positions) on m's own pattern arrays, so that PARDISO
+    keeps its analysis of that pattern."""
+    data = m.data.copy()
+    data[at] += sigma * np.abs(m.data[at])
+    return csr_view(m.shape[0], data, m.indices, m.indptr)
 
 
 def _krylov_step(A, r: np.ndarray, solver: LinearSolver, opts: Solver, status: NewtonStatus,

@@ -98,6 +98,15 @@ def _gap_ws(xs_nodes, phi_s, xm_nodes, kind_m, xi0, eta0, N, dN, ddN, out):
     return g, xi, eta, n0, n1, n2
 
 
+@njit(cache=True)
+def _gather(x, faces, f, out):
+    """out[a] = x[faces[f, a]]: face f's nodal positions into out (nfn, 3)."""
+    for a in range(faces.shape[1]):
+        n = faces[f, a]
+        for k in range(3):
+            out[a, k] = x[n, k]
+
+
 @njit(parallel=True, cache=True)
 def project_candidates(x, sfaces, phi, pt_face, pt_q, mfaces, kind_m, cand_pt, cand_face):
     """Gap, ξ*, η* and whether ξ* lies on the face (within INSIDE_TOL), for each (slave point,
@@ -108,14 +117,15 @@ def project_candidates(x, sfaces, phi, pt_face, pt_q, mfaces, kind_m, cand_pt, c
     eta = np.empty(nc)
     inside = np.empty(nc, dtype=np.bool_)
     x0 = 1.0 / 3.0 if kind_m == 1 else 0.0
-    nm = mfaces.shape[1]
+    nm, ns = mfaces.shape[1], sfaces.shape[1]
     chunks = max(1, min(nc, 64))
     for t in prange(chunks):  # work arrays once per chunk, not per projection
         N, dN, ddN, out = np.zeros(nm), np.zeros((nm, 2)), np.zeros((nm, 3)), np.zeros((6, 3))
+        xs_nodes, xm_nodes = np.empty((ns, 3), x.dtype), np.empty((nm, 3), x.dtype)
         for c in range(t * nc // chunks, (t + 1) * nc // chunks):
             p = cand_pt[c]
-            xs_nodes = x[sfaces[pt_face[p]]]
-            xm_nodes = x[mfaces[cand_face[c]]]
+            _gather(x, sfaces, pt_face[p], xs_nodes)  # copied into the chunk's arrays: an
+            _gather(x, mfaces, cand_face[c], xm_nodes)  # x[faces[f]] per candidate allocates
             gc, a, b, _, _, _ = _gap_ws(xs_nodes, phi[pt_q[p]], xm_nodes, kind_m, x0, x0, N, dN, ddN, out)
             g[c], xi[c], eta[c] = gc, a, b
             inside[c] = _inside(kind_m, a, b, INSIDE_TOL)

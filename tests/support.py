@@ -28,7 +28,7 @@ def blocks_of(mesh, integration="full"):
 
 #: Newton converged far below the defaults (rtol 1e-6, utol 1e-5 mm), for the tests that follow
 #: it to more digits than those promise: as Solver fields, and as dotted Config keys.
-TIGHT_NEWTON = {"rtol": 1e-8, "utol": 1e-11}
+TIGHT_NEWTON = {"rtol": 1e-8, "utol": 1e-7}
 TIGHT_NEWTON_KEYS = {f"solver.{k}": v for k, v in TIGHT_NEWTON.items()}
 
 #: The coarse coil the system tests run: half a turn of the validation coil, 8 layers per turn

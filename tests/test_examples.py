@@ -36,10 +36,8 @@ COARSE_HETEROCHIRAL = -20.4742666018069
 # the homochiral coil at 43 °C, reached in one 20 °C increment whose first tangent has negative
 # eigenvalues: its first step is taken with shifted factors (solver.indefinite_shift, 2026-12-21),
 # and Newton stops 3.9e-6 of it from the 1.46617783 of a residual of 1e-10 (1.4661778263977703
-# without the shift, 4e-9 from it by one more quadratic step); 1.466172085862294 until Newton
-# also stopped where the held factors' correction for the residual, 1.3e-6 mm, is below the
-# correction tolerance: 4.2e-5 of it away, the length 1.5e-6 mm (2026-12-21)
-COARSE_PEAK = 1.4661166316335452
+# without the shift, 4e-9 from it by one more quadratic step)
+COARSE_PEAK = 1.466172085862294
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,
                 42.0: 0.3466744958172793}
 COARSE_MAX_DISPLACEMENT = 0.26578964564676855  # read_back's coil (the homochiral one) at 60 °C

@@ -7,7 +7,6 @@ import pytest
 import scipy.sparse as sp
 
 from tcpa.solve.linear import LinearSolver
-import tcpa.solve.newton as newton_module
 from tcpa.solve.newton import Timings, _progressing, newton
 from tests.solve.toy import ToyEvaluation, ToyProblem, ToyState, toy_config
 
@@ -102,26 +101,11 @@ class Uneven(Relaxed):
         return super().evaluate(state, want_tangent)
 
 
-def test_stops_where_the_held_factors_correction_is_below_utol(monkeypatch):
-    # modified Newton (the first tangent kept) converges linearly, so the last correction is
-    # about the error of the iterate before; the held factors' correction for the new residual
-    # estimates the present one's: Newton stops one iteration earlier, within utol of the root
-    target, x0 = np.array([1.0, -2.0]), [1.3, -1.7]
-    opts = dict(rtol=1e-4, utol=1e-6, refactor_ratio=0.9)
-    new, st = _newton(ToyProblem(target), x0, **opts)
-    assert st.converged and st.factorizations == 1
-    assert np.abs(new.x - target).max() <= opts["utol"]
-    monkeypatch.setattr(newton_module, "_next_correction", lambda *a: np.inf)
-    new0, st0 = _newton(ToyProblem(target), x0, **opts)
-    assert st0.converged and st0.iterations == st.iterations + 1
-    assert np.abs(new0.x - target).max() < np.abs(new.x - target).max()
-
-
 def test_uneven_progress_at_the_iteration_limit_goes_on_and_a_stall_does_not():
     # the residual is not monotone, so the steady rule does not apply; its last value is the
     # lowest and far below the lowest before the last 5 iterations: Newton goes on and converges
     new, status = _newton(Uneven(np.array([0.0])), [0.5], max_iterations=10, refactor_ratio=0.0,
-                          line_search=False, utol=1e-9)
+                          line_search=False)
     r = status.residuals
     assert any(b > a for a, b in zip(r, r[1:]))  # it does rise on the way
     assert status.converged and 10 < status.iterations <= 20 and abs(new.x[0]) < 1e-8

@@ -270,9 +270,7 @@ class Solver(_Section):
     rtol: float = _f(1e-6, "residual tolerance relative to the increment's first residual",
                      real(0, 1, True, True))
     atol: float = _f(1e-9, "N, absolute residual tolerance", _POSITIVE)
-    utol: float = _f(1e-5, "mm, tolerance on the largest Newton correction (the last one, or the "
-                     "one the held factors give for the present residual: docs/model.md "
-                     "'Solution procedure')", _POSITIVE)
+    utol: float = _f(1e-5, "mm, tolerance on the largest Newton correction", _POSITIVE)
     line_search: bool = _f(True, "backtracking line search (residual norm or energy decrease)", ("bool",))
     refactor_ratio: float = _f(0.3, "reuse the factorised tangent while each iteration cuts the residual "
                                "below this ratio (0 = full Newton, a new tangent every iteration)",

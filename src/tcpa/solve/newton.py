@@ -48,9 +48,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     state when converged.
 
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
-    <= utol (mm; rad for the reference rotation), or the residual is below that bound and the
-    correction the held factors give for it (_next_correction, the error estimate of the present
-    iterate rather than of the one before) is <= utol. At opts.max_iterations, an iteration whose
+    <= utol (mm; rad for the reference rotation). At opts.max_iterations, an iteration whose
     residual has fallen steadily (each of the last 5 iterations, by half over them) goes on, up
     to twice as many; so does one whose last residual is its lowest and at most half the lowest
     before those 5 (_progressing). With opts.refactor_ratio > 0 the factorised
@@ -179,11 +177,6 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         # converged: residual and correction both small, or the residual a thousand times
         # below its tolerance (then the next correction would be negligible)
         converged = rn_t <= 1e-3 * tol or (rn_t <= tol and step * float(np.abs(du).max()) <= opts.utol)
-        if not converged and rn_t <= tol:
-            # the last correction measured the error of the iterate before; the one the held
-            # factors give for the new residual (the step modified Newton would take next)
-            # measures this iterate's
-            converged = _next_correction(solver, r_t, timings) <= opts.utol
         # modified Newton: while contact carries force only as long as the same constraints do
         # as where the tangent was formed (an old tangent misses the points that have come into
         # contact since, and the iterations then wander)
@@ -207,17 +200,6 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)
-
-
-def _next_correction(solver: LinearSolver, r: np.ndarray, timings: Timings) -> float:
-    """The largest component of -K⁻¹ r with the factors held (mm; rad for the reference
-    rotation): one solve, counted as the solver's; inf where it is not finite."""
-    t0 = time.perf_counter()
-    du = solver.precondition(-r)
-    dt = time.perf_counter() - t0
-    solver.timings["solve"] += dt
-    timings.solve += dt
-    return float(np.abs(du).max()) if np.all(np.isfinite(du)) else np.inf
 
 
 def _shift_indefinite(solver: LinearSolver, matrices, sigma: float, status: NewtonStatus,

@@ -3,6 +3,7 @@ paper's parametric coil closes by 140 °C under each thermal-strain convention.
 
     python bench/contact.py hertz [--around 128 --rings 16 --grading 0.9 --loads 0.25,0.5,1,2]
     python bench/contact.py cost [--case validation|parametric] [--per-turn 16] [--friction 0]
+                                 [--one-after-the-other]
     python bench/contact.py closing [--convention integral|secant] [--pitch 2.0]
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
     python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper --friction 0]
@@ -83,6 +84,11 @@ def _run(doc: dict, echo: bool = False):
     return time.perf_counter() - t0, out, st.n_dofs, ok, timings, steps
 
 
+def _run_all(docs: list[dict]) -> list:
+    """_run of each config in turn (one process's share of the side-by-side cost runs)."""
+    return [_run(d) for d in docs]
+
+
 def cost(args) -> None:
     """Wall time, Newton iterations and factorisations of one coil with and without contact;
     then, for the increments whose end state carries contact force, the iterations of the Newton
@@ -90,14 +96,47 @@ def cost(args) -> None:
     (the totals count every attempt, failed ones before a cut-back included)."""
     base = {} if args.case == "validation" else PARAMETRIC
     doc = {**base, "mesh": {"per_turn": args.per_turn}}
-    runs = {}
+    docs = {enabled: {**doc, "contact": {"enabled": enabled,
+                                          "friction": args.friction if enabled else 0.0}}
+            for enabled in (False, True)}
+    walls = {False: [], True: []}
+    if args.one_after_the_other:
+        runs = {enabled: _run(d) for enabled, d in docs.items()}
+        print("runs one after the other")
+    else:
+        # side by side, one thread each (as a study's two workers run), crossed: one process runs
+        # the case without contact and then the one with it, the other process the reverse, so
+        # that each case runs twice, each time beside a run of the other process, and neither
+        # has the machine to itself at the end (the shorter run finishing first)
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+            os.environ[var] = "1"  # read by the workers' libraries as they load
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            orders = ((False, True), (True, False))
+            futures = [pool.submit(_run_all, [docs[e] for e in order]) for order in orders]
+            results = [f.result() for f in futures]
+        runs = {}
+        for order, res in zip(orders, results):
+            for enabled, r in zip(order, res):
+                walls[enabled].append(r[0])
+                runs.setdefault(enabled, r)
+        for enabled in walls:  # the mean of its two runs
+            runs[enabled] = (sum(walls[enabled]) / 2,) + runs[enabled][1:]
+        print("runs side by side, one thread each, crossed (each case twice: its two walls, "
+              "and their mean)")
     for enabled in (False, True):
-        contact = {"enabled": enabled, "friction": args.friction if enabled else 0.0}
-        wall, rows, dof, ok, tm, steps = runs[enabled] = _run({**doc, "contact": contact})
+        wall, rows, dof, ok, tm, steps = runs[enabled]
+        if walls[enabled]:
+            print(f"  contact {'on' if enabled else 'off'}: {walls[enabled][0]:.1f} s and "
+                  f"{walls[enabled][1]:.1f} s")
         first = next((T for step, T, L, g, F in rows if step == 2 and g < 0), None)
         print(f"{args.case}, contact {f'on (μ = {args.friction:g})' if enabled else 'off'}: {dof} DOF, wall {wall:.1f} s, "
               f"{'completed' if ok else 'incomplete'}, {tm.iterations} Newton iterations, "
-              f"{tm.factorizations} factorisations, L at the end {rows[-1][2]:.4f} mm, "
+              f"{tm.factorizations} factorisations, {tm.krylov_iterations} GMRES iterations "
+              f"(assembly {tm.assembly:.1f} s, factorisations {tm.factorize:.1f} s, solves "
+              f"{tm.solve:.1f} s), L at the end {rows[-1][2]:.4f} mm, "
               f"min gap {rows[-1][3]:+.4f} mm, first penetration at "
               f"{'never' if first is None else f'{first:g} °C'}", flush=True)
     print(f"contact adds {100 * (runs[True][0] / runs[False][0] - 1):+.0f} % to the wall time")
@@ -251,6 +290,9 @@ def main() -> None:
     ap.add_argument("--convention", default="integral", choices=["integral", "secant"])
     ap.add_argument("--pitch", type=float, default=None, help="mm (closing: 2.0, compression: 1.3)")
     ap.add_argument("--friction", type=float, default=None, help="μ (solid, cost: 0; cycle: 0.3)")
+    ap.add_argument("--one-after-the-other", action="store_true",
+                    help="cost: run the two cases one after the other (default: side by side, one "
+                         "thread each)")
     args = ap.parse_args()
     if args.friction is None:
         args.friction = 0.3 if args.what == "cycle" else 0.0

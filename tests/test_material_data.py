@@ -82,6 +82,20 @@ def test_bad_tables_are_refused_naming_file_row_and_column(tmp_path, text, where
     assert "material.table" in str(err.value) and str(err.value).count("\n") == 0
 
 
+@pytest.mark.parametrize("name, content", [("nul", None), ("binary.csv", b"\xff\xfe\x00T (\xb0C)\n")],
+                         ids=["NUL in the path", "not text"])
+def test_an_unreadable_table_path_is_refused_naming_the_field(tmp_path, name, content):
+    # a NUL in the path (the OS refuses it with ValueError) or a file that is not text
+    # (UnicodeDecodeError): a one-line ConfigError like any unreadable file, nothing else
+    path = "bad\x00.csv" if content is None else str(tmp_path / name)
+    if content is not None:
+        (tmp_path / name).write_bytes(content)
+    with pytest.raises(ConfigError) as err:
+        tcpa.Config.default().replace(**{"material.table": path})
+    assert "material.table" in str(err.value) and "readable CSV file" in str(err.value)
+    assert str(err.value).count("\n") == 0
+
+
 def test_the_cte_scale_multiplies_both_expansivities():
     base = tcpa.Config.default()
     a = fiber_material(base).thermal_strains(100.0, 23.0, "integral", 23.0)

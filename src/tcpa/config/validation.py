@@ -136,6 +136,8 @@ def read_material_table(key: str, value: Any) -> dict:
                 rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
         except OSError as exc:
             raise ConfigError(key, value, f"must be a readable CSV file ({exc.strerror})") from None
+        except ValueError as exc:  # a NUL in the path, or not text (UnicodeDecodeError)
+            raise ConfigError(key, value, f"must be a readable CSV file ({exc})") from None
         if len(rows) < 3:
             raise ConfigError(key, value, "needs a header and at least 2 rows")
         cols, names = {}, []

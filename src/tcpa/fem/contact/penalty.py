@@ -127,18 +127,22 @@ class Contact:
         (with friction; None: no pair has one)."""
         s = self.surface
         F = s.faces
-        pts = self.slave_points(x)
-        cand_pt, cand_face = self._candidates(x, pts)
-        pass_p = np.zeros(len(pts))
+        n_pts = len(self.pt_face)
+        if self._candidates.empty_at(x):  # no pair near, as at the last search
+            cand_pt = cand_face = np.zeros(0, dtype=np.int64)
+        else:
+            pts = self.slave_points(x)
+            cand_pt, cand_face = self._candidates(x, pts)
+        pass_p = np.zeros(n_pts)
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]
         if len(cand_pt) == 0:
             return ContactResult(empty, empty, np.zeros((0, nd)), np.zeros((0, nd, nd)) if want_tangent
-                                 else None, 0.0, np.full(len(pts), np.inf),
+                                 else None, 0.0, np.full(n_pts, np.inf),
                                  np.zeros((0, 2), dtype=np.int64), pass_p, empty,
                                  np.zeros((0, 2)) if self.friction > 0 else None,
                                  np.zeros(0, dtype=bool) if self.friction > 0 else None,
-                                 np.zeros(len(pts)) if self.friction > 0 else None)
+                                 np.zeros(n_pts) if self.friction > 0 else None)
         g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
                                                 self.pt_q, F, s.kind, cand_pt, cand_face)
         if s.kind != TRI6:

@@ -164,6 +164,18 @@ class CandidateList:
         self.builds = 0  #: how often it was built (a fresh search)
         self.uses = 0
 
+    def empty_at(self, x: np.ndarray) -> bool:
+        """Whether the list holds no candidates and the faces have moved by at most its limit
+        since it was built (nodal positions x (n, 3) mm): then a fresh search finds none either,
+        and the slave points need not be formed (counted as a use)."""
+        if self._pt is None or len(self._pt):
+            return False
+        moved = float(np.sqrt(((x[self.nodes] - self._x0) ** 2).sum(axis=1)).max())
+        if not moved <= self.limit:
+            return False
+        self.uses += 1
+        return True
+
     def __call__(self, x: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(cand_pt, cand_face) at nodal positions x (n, 3) mm with slave points pts (np, 3) mm,
         as `candidates` gives them."""

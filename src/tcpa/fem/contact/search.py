@@ -168,20 +168,23 @@ class CandidateList:
         """Whether the list holds no candidates and the faces have moved by at most its limit
         since it was built (nodal positions x (n, 3) mm): then a fresh search finds none either,
         and the slave points need not be formed (counted as a use)."""
-        if self._pt is None or len(self._pt):
-            return False
-        moved = float(np.sqrt(((x[self.nodes] - self._x0) ** 2).sum(axis=1)).max())
-        if not moved <= self.limit:
+        if self._pt is None or len(self._pt) or not self._valid_at(x[self.nodes]):
             return False
         self.uses += 1
         return True
+
+    def _valid_at(self, xs: np.ndarray) -> bool:
+        """Whether the watched nodes, at xs, have moved by at most the limit since the list was
+        built (False where it was never built, and at NaN positions)."""
+        if self._x0 is None:
+            return False
+        return float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max()) <= self.limit
 
     def __call__(self, x: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(cand_pt, cand_face) at nodal positions x (n, 3) mm with slave points pts (np, 3) mm,
         as `candidates` gives them."""
         xs = x[self.nodes]
-        moved = np.inf if self._x0 is None else float(np.sqrt(((xs - self._x0) ** 2).sum(axis=1)).max())
-        if not moved <= self.limit:  # NaN positions too: searched afresh, which refuses them
+        if not self._valid_at(xs):  # NaN positions too: searched afresh, which refuses them
             pt, face = candidates(self.surface, x, pts, self.exclusion, self.search + self.skin,
                                   self.cap_arc, self.cap_body, plane=False)
             self._x0 = xs.copy()

@@ -55,9 +55,12 @@ def _run(doc: dict, echo: bool = False):
     t0 = time.perf_counter()
     model = build_model(cfg)
     st = model.structure
+    tb = time.perf_counter()
     probe = st.contact or build_contact(cfg, model.mesh, model.centerline)
+    built = time.perf_counter() - tb  # the contact surface's build (inside build_model with contact)
     out, steps = [], []
     timings = Timings()
+    probing = [0.0]  # s, this script's own contact evaluations (not the run's)
 
     class Probe:
         def on_increment(self, inc):
@@ -65,7 +68,9 @@ def _run(doc: dict, echo: bool = False):
 
     def _record(inc):
         s = inc.state
+        before = probe.seconds
         cr = probe.evaluate(st.nodes + s.u, False, s.history)
+        probing[0] += probe.seconds - before
         g = cr.gap[np.isfinite(cr.gap)]
         out.append((inc.step, inc.temperature, model.length_of(s), g.min() if len(g) else math.nan,
                     probe.total_force(cr) if st.contact else 0.0))
@@ -81,7 +86,8 @@ def _run(doc: dict, echo: bool = False):
     except Exception as exc:  # noqa: BLE001 - report how far it got
         print(f"  stopped: {exc}")
         ok = False
-    return time.perf_counter() - t0, out, st.n_dofs, ok, timings, steps
+    contact = (st.contact_seconds - probing[0], built if st.contact is None else None)
+    return time.perf_counter() - t0, out, st.n_dofs, ok, timings, steps, contact
 
 
 def _run_all(docs: list[dict]) -> list:
@@ -127,7 +133,7 @@ def cost(args) -> None:
         print("runs side by side, one thread each, crossed (each case twice: its two walls, "
               "and their mean)")
     for enabled in (False, True):
-        wall, rows, dof, ok, tm, steps = runs[enabled]
+        wall, rows, dof, ok, tm, steps, _ = runs[enabled]
         if walls[enabled]:
             print(f"  contact {'on' if enabled else 'off'}: {walls[enabled][0]:.1f} s and "
                   f"{walls[enabled][1]:.1f} s")
@@ -140,6 +146,13 @@ def cost(args) -> None:
               f"min gap {rows[-1][3]:+.4f} mm, first penetration at "
               f"{'never' if first is None else f'{first:g} °C'}", flush=True)
     print(f"contact adds {100 * (runs[True][0] / runs[False][0] - 1):+.0f} % to the wall time")
+    spent, built = runs[True][6][0], runs[False][6][1]
+    own = walls[True][0] if walls[True] else runs[True][0]  # the wall of the run these are from
+    print(f"time in the contact code of the run with contact: {spent:.2f} s in its evaluations "
+          f"(searches, projections, pair forces) and their assembly (sparse pattern growth "
+          f"included), and {built:.2f} s to build the contact surface (timed in the run without "
+          f"contact, whose probe builds the same one): {100 * (spent + built) / own:.1f} % "
+          f"of its wall time ({own:.1f} s)")
     off = {round(T, 6): i for T, i, f in runs[False][5]}
     touched = [(T, i, f, off.get(round(T, 6)))
                for (T, i, f), r in zip(runs[True][5], runs[True][1]) if r[4] > 0]

@@ -36,6 +36,7 @@ def test_run_writes_every_file_and_each_parses(tmp_path):
         float(r["strain_loaded"]), float(r["length"]), int(r["newton_iterations"])
     s = json.load(open(out / "summary.json"))
     assert s["completed"] and s["mesh"]["dof"] > 0 and "assembly" in s["timings_s"]
+    assert 0.0 < s["timings_s"]["contact"] < s["timings_s"]["total"]  # contact is on by default
     assert s["final"]["stroke_percent"] == pytest.approx(float(rows[-1]["stroke_percent"]))
     assert (out / "stroke.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     resolved = load_config(out / "config.resolved.toml")

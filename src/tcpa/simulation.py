@@ -139,6 +139,7 @@ def _summary(cfg, resolved, key, model, curve, recorder, completed, failure, tim
         "timings_s": {"total": wall, "meshing": model.mesh_seconds,
                       "setup": t_setup - model.mesh_seconds, "assembly": timings.assembly,
                       "factorization": timings.factorize, "linear_solve": timings.solve,
+                      "contact": st.contact_seconds,
                       "newton_iterations": timings.iterations,
                       "factorizations": timings.factorizations,
                       "gmres_iterations": timings.krylov_iterations,

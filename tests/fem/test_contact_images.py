@@ -85,9 +85,11 @@ def test_a_heated_homochiral_cell_closes_instead_of_passing_through_its_images()
     first = c["length"][touching].iloc[0]
     assert (np.abs(c["length"][touching] - first) < 0.02 * first).all()
     assert c["length"].iloc[-1] > d
+    timed = res.summary["timings_s"]  # the contact with the images is timed as the coil's is
+    assert 0.0 < timed["contact"] < timed["total"]
     # without contact the same cell passes through its images
     free = tcpa.simulate(base.replace(**{"contact.enabled": False}), keep_fields=False)
-    assert free.final("length") < 0.9 * d
+    assert free.final("length") < 0.9 * d and free.summary["timings_s"]["contact"] == 0.0
 
 
 def test_a_short_cell_takes_more_image_segments_and_gives_the_same_gaps():

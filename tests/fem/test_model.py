@@ -93,3 +93,17 @@ def test_each_kind_measures_its_own_columns(coil, fiber):
     cols, fields = fiber.measures(s, ev)
     assert cols["axial_strain"] == pytest.approx(1e-3) and cols["twist_rate"] == pytest.approx(0.0, abs=1e-15)
     assert cols["torque"] == ev.reaction[5] and fields == {}
+
+
+def test_the_time_spent_on_contact_is_counted_and_is_zero_without_it(coil):
+    st = coil.structure
+    before, evaluated = st.contact_seconds, st.contact.seconds
+    coil.problem(80.0, 0.0).evaluate(coil.initial_state(), True)
+    assert st.contact.seconds > evaluated  # the evaluation's search, through the structure
+    assert st.contact_seconds - before >= st.contact.seconds - evaluated > 0.0
+    evaluated = st.contact.seconds
+    st.contact_state(coil.initial_state())  # a caller outside the assembly counts too
+    assert st.contact.seconds > evaluated
+    off = build_model(config_from_dict({**COARSE_COIL, "contact": {"enabled": False}}))
+    off.problem(80.0, 0.0).evaluate(off.initial_state(), True)
+    assert off.structure.contact is None and off.structure.contact_seconds == 0.0

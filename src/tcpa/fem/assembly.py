@@ -10,6 +10,7 @@ component of ψ (e.g. the rotation about the coil axis) is then exactly zero.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -186,6 +187,7 @@ class Structure:
         if (red <= -2).any():
             raise ValueError("held DOFs must not belong to the rigid end")
         self._held = red[red >= 0]
+        self._contact_assembly_seconds = 0.0
         self._build_pattern(status, free_nodes)
         self.pos = [free_pair_positions(b.conn, dof_map, self.indptr, self.indices) for b in blocks]
         self._fe = [np.empty((b.conn.shape[0], 3 * b.conn.shape[1])) for b in blocks]
@@ -247,6 +249,15 @@ class Structure:
         self.held_pos = np.flatnonzero(is_held[row_of] | is_held[self.indices])
         self.held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
         self.nnz = nnz
+
+    @property
+    def contact_seconds(self) -> float:
+        """s, wall time this structure's contact has taken so far: its evaluations (searches,
+        projections, pair forces, for whatever caller) and the assembly of their forces and
+        tangents, the sparse pattern's growth included; 0 without contact."""
+        if self.contact is None:
+            return 0.0
+        return self.contact.seconds + self._contact_assembly_seconds
 
     @property
     def pattern_keys(self) -> np.ndarray:
@@ -344,6 +355,7 @@ class Structure:
         min_gap = np.inf
         if self.contact is not None:
             cr = self.contact.evaluate(self.nodes + state.u, want_tangent, state.history)
+            t0 = time.perf_counter()
             finite = cr.gap[np.isfinite(cr.gap)]
             min_gap = float(finite.min()) if len(finite) else np.inf
             keys = cr.sf * len(self.contact.surface.faces) + cr.mf  # the active pairs'
@@ -351,6 +363,7 @@ class Structure:
                 # an active pair outside the pattern: grow it to every pair near contact, so
                 # that the points about to touch need no new pattern (and analysis) of their own
                 self._ensure_contact_pattern(cr.near_pairs)
+            self._contact_assembly_seconds += time.perf_counter() - t0
         r = np.zeros(self.n_dofs)
         r_slave = np.zeros(T.shape[0])
         data = np.zeros(self.nnz) if want_tangent else np.zeros(1)
@@ -364,6 +377,7 @@ class Structure:
             scatter(b.conn, fe, Ke, want_tangent, self.dof_map, pos, T, self.rp, self.indptr,
                     self.rp_row_pos, data, r, r_slave)
         if cr is not None and len(cr.sf):
+            t0 = time.perf_counter()
             F = self.contact.surface.faces
             rows = np.searchsorted(self._contact_keys, keys)
             if want_tangent:
@@ -373,6 +387,7 @@ class Structure:
             scatter(np.hstack([self.contact.slave_faces[cr.sf], F[cr.mf]]), cr.fe, Kc, want_tangent,
                     self.dof_map, pos, T, self.rp, self.indptr, self.rp_row_pos, data, r, r_slave)
             energy += cr.energy
+            self._contact_assembly_seconds += time.perf_counter() - t0
         r[self.rp: self.rp + 3] -= ref_force
         energy -= float(ref_force @ state.u_ref)
         if want_tangent:

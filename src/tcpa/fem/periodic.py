@@ -20,6 +20,8 @@ assembly).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
@@ -62,6 +64,7 @@ class PeriodicStructure:
         self.nodes, self.blocks, self.Q, self.fraction = nodes, blocks, np.asarray(Q, float), fraction
         self.symmetric = not gradient_split
         self.contact = contact
+        self._contact_seconds = 0.0
         self._symmetric_part = SymmetricPart()
         self._extra_keys = np.zeros(0, dtype=np.int64)  # reduced (row · n_dofs + col) from contact
         self.gauge_node = gauge_node
@@ -176,11 +179,20 @@ class PeriodicStructure:
         """The image contact's result of a state (gaps, pressures), or None without contact."""
         return self._contact(state, False)
 
+    @property
+    def contact_seconds(self) -> float:
+        """s, wall time the contact with the images has taken so far: its evaluations and
+        their tangents in the reduced unknowns, the pattern's growth included; 0 without."""
+        return self._contact_seconds
+
     def _contact(self, state: State, want_tangent: bool):
         if self.contact is None:
             return None
+        t0 = time.perf_counter()
         delta, phi = self.globals_of(state)
-        return self.contact.evaluate(self.nodes + state.u, delta, phi, want_tangent)
+        cr = self.contact.evaluate(self.nodes + state.u, delta, phi, want_tangent)
+        self._contact_seconds += time.perf_counter() - t0
+        return cr
 
     def _with_contact(self, a: Assembled, cr) -> tuple[np.ndarray, float, float]:
         """The full residual with the contact's nodal forces added, the energy and the smallest
@@ -203,6 +215,7 @@ class PeriodicStructure:
         """The contact's tangent in the reduced unknowns, (rows, cols, vals) = Jaᵀ H Ja with Ja =
         ∂y/∂q (y = (x, δ, φ)); the pattern first grows to hold the pairs within the search
         distance."""
+        t0 = time.perf_counter()
         n3 = 3 * len(self.nodes)
         ny = n3 + 2
         g_rows = [self.rp] + ([self.rp + 1] if self.n_globals > 1 else [])
@@ -221,6 +234,7 @@ class PeriodicStructure:
             Ps = (Js.T @ S @ Js).tocoo()
             keys.append(Ps.row.astype(np.int64) * self.n_dofs + Ps.col)
         self._grow(np.concatenate(keys))
+        self._contact_seconds += time.perf_counter() - t0
         return P.row, P.col, P.data
 
     def _grow(self, keys: np.ndarray) -> None:

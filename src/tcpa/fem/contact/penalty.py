@@ -17,6 +17,7 @@ without an anchor (it came into contact during the increment) carries no frictio
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +114,7 @@ class Contact:
         # the candidates are searched afresh only once the faces have moved by a sixth of the
         # search distance (CandidateList; the same candidates as a search at every evaluation)
         self._candidates = CandidateList(s, self.caps, exclusion, search, skin=search)
+        self.seconds = 0.0  #: s, wall time spent in evaluate (searches, projections, pair forces)
 
     def slave_points(self, x: np.ndarray) -> np.ndarray:
         """(nf·nq + caps, 3) current slave point positions (mm)."""
@@ -124,7 +126,14 @@ class Contact:
     def evaluate(self, x: np.ndarray, want_tangent: bool, history: Anchors | None = None) -> ContactResult:
         """Search, project and, for the penetrating points, forces (and tangents) at the current
         nodal positions x (n, 3) mm; history: the friction anchors of the last converged state
-        (with friction; None: no pair has one)."""
+        (with friction; None: no pair has one). Its wall time is added to `seconds`."""
+        t0 = time.perf_counter()
+        try:
+            return self._evaluate(x, want_tangent, history)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    def _evaluate(self, x: np.ndarray, want_tangent: bool, history: Anchors | None) -> ContactResult:
         s = self.surface
         F = s.faces
         n_pts = len(self.pt_face)

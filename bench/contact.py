@@ -86,7 +86,9 @@ def _run(doc: dict, echo: bool = False):
     except Exception as exc:  # noqa: BLE001 - report how far it got
         print(f"  stopped: {exc}")
         ok = False
-    contact = (st.contact_seconds - probing[0], built if st.contact is None else None)
+    # the contact run's time in contact code (the probe's evaluations taken out), or the run
+    # without contact's time to build its probe's surface (the same one the contact run builds)
+    contact = (st.contact_seconds - probing[0], None) if st.contact is not None else (None, built)
     return time.perf_counter() - t0, out, st.n_dofs, ok, timings, steps, contact
 
 

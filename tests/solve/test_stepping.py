@@ -101,3 +101,40 @@ def test_once_surfaces_touch_the_guess_is_taken_only_where_it_lowers_the_energy(
     log = Log()
     run_steps(model, [log], solver=LinearSolver("superlu"))
     assert [v for s, v, _, _ in log.seen if s == 2] == [24.0 + k for k in range(10)]
+
+
+class Wall(ToyModel):
+    """The toy with a wall at x = 25.6 in the way of its path x = T: a gap 25.6 - max(x), the
+    law's smoothing δ = 0.1 and a step limit of 0.05 (the residual does not see the wall)."""
+
+    wall, delta, limit = 25.6, 0.1, 0.05
+    contact_smoothing = delta
+
+    def problem(self, T: float, P: float):
+        p = super().problem(T, P)
+        self.problems[-1] = (T, P, p)
+        return p
+
+    def min_gap(self, state) -> float:
+        return self.wall - float(state.x.max())
+
+    def touching(self, state) -> bool:
+        return self.min_gap(state) < self.delta
+
+    def penetrates(self, state) -> bool:
+        return self.min_gap(state) < -self.limit
+
+
+def test_a_guess_through_a_surface_is_shortened_to_where_it_touches():
+    # from x = 25 (gap 0.6, not touching) the guess for T = 26 would go 0.4 through the wall;
+    # bisection on its fraction stops at the first fraction whose gap lies in [-δ, -δ/2]:
+    # 0.5 (gap +0.1), 0.75 (-0.15, too deep), 0.625 (-0.025, not yet), 0.6875 (-0.0875)
+    model = Wall(toy_config(line_search=True))
+    model.config = model.config.replace(**{"loading.temperature_step": 1.0})
+    log = Log()
+    run_steps(model, [log], solver=LinearSolver("superlu"))
+    first = {T: p.evaluations[0] for T, _, p in model.problems}
+    assert first[26.0] == pytest.approx([25.6875, 25.6875], abs=1e-12)
+    assert first[25.0] == pytest.approx([25.0, 25.0], abs=1e-12)  # the exact, open guess
+    assert first[27.0] == pytest.approx([27.0, 27.0], abs=1e-12)  # touching: lower energy
+    assert log.seen[-1][2] == pytest.approx(33.0, abs=1e-7)

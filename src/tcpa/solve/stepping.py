@@ -71,6 +71,29 @@ def schedule(start: float, end: float, step: float) -> list[float]:
     return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
 
 
+def _to_first_contact(model: SolidModel, predict, halvings: int = 12) -> State | None:
+    """The path predictor shortened to where the contact surfaces first touch: predict(f) is the
+    extrapolated guess at fraction f of the full one, which penetrates. The largest fraction
+    (by bisection, to 2⁻¹² of it) whose deepest penetration is at most the law's smoothing δ,
+    taken at once where it lies between δ/2 and δ, so that the closest points already carry
+    stiffness in the first tangent; None where no fraction above 2⁻¹² qualifies. The
+    increment's first Newton step then starts at contact instead of from the last state, a
+    whole temperature increment before it."""
+    delta = model.contact_smoothing
+    low, high, best = 0.0, 1.0, None
+    for _ in range(halvings):
+        fraction = 0.5 * (low + high)
+        guess = predict(fraction)
+        gap = model.min_gap(guess)
+        if gap < -delta:
+            high = fraction
+        else:
+            low, best = fraction, guess
+            if gap < -0.5 * delta:
+                break
+    return best
+
+
 def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
               state: State | None = None, start: tuple[int, float] | None = None,
               previous: tuple[float, State] | None = None,
@@ -113,15 +136,23 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
                                       NewtonStatus(False, 0, message="the run's time budget is spent"))
                 if previous is not None:
-                    # linear extrapolation of the path as the first guess, unless it would push
-                    # surfaces through each other; once they touch (the path bends where contact
-                    # points open and close), only where it lowers the potential energy below the
-                    # last state's (the problem is conservative)
-                    guess = model.extrapolate(state, previous[1], dx / (x - previous[0]))
-                    if shift is not None:
-                        guess = model.hold(guess, shift)
-                    if (not model.penetrates(guess) if not model.touching(state) else
-                            problem.evaluate(guess, False).energy < problem.evaluate(held, False).energy):
+                    # linear extrapolation of the path as the first guess; where it would push
+                    # surfaces through each other, shortened to where they first touch; once they
+                    # touch (the path bends where contact points open and close), only where it
+                    # lowers the potential energy below the last state's (the problem is
+                    # conservative)
+                    def predict(fraction, x=x, previous=previous, dx=dx, shift=shift):
+                        guess = model.extrapolate(state, previous[1], fraction * dx / (x - previous[0]))
+                        return guess if shift is None else model.hold(guess, shift)
+
+                    guess = predict(1.0)
+                    if not model.touching(state):
+                        if model.penetrates(guess):
+                            guess = _to_first_contact(model, predict)
+                        use = guess is not None
+                    else:
+                        use = problem.evaluate(guess, False).energy < problem.evaluate(held, False).energy
+                    if use:
                         new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
                     new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -71,7 +71,8 @@ def schedule(start: float, end: float, step: float) -> list[float]:
     return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
 
 
-def _to_first_contact(model: SolidModel, predict, halvings: int = 12) -> State | None:
+def _to_first_contact(model: SolidModel, predict: Callable[[float], State],
+                      halvings: int = 12) -> State | None:
     """The path predictor shortened to where the contact surfaces first touch: predict(f) is the
     extrapolated guess at fraction f of the full one, which penetrates. The largest fraction
     (by bisection, to 2⁻¹² of it) whose deepest penetration is at most the law's smoothing δ,

@@ -107,3 +107,23 @@ def test_the_time_spent_on_contact_is_counted_and_is_zero_without_it(coil):
     off = build_model(config_from_dict({**COARSE_COIL, "contact": {"enabled": False}}))
     off.problem(80.0, 0.0).evaluate(off.initial_state(), True)
     assert off.structure.contact is None and off.structure.contact_seconds == 0.0
+
+
+def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_and_keeps_its_arrays():
+    m = build_model(config_from_dict(COARSE_COIL))  # its own: the pattern is grown here
+    st = m.structure
+    p = m.problem(80.0, 0.0)
+    assert not st.contact_coupled and p.ordering is None  # the solver picks by its flop count
+    nf = len(st.contact.surface.faces)
+    f = 3
+    assert np.array_equal(st.contact.slave_faces[f], st.contact.surface.faces[f])
+    arrays = (st.indptr, st.indices, st.upper_indptr, st.upper_indices)
+    st.restore_pattern(np.array([f * nf + f]))  # a face against itself: nodes of one element
+    assert st.contact_coupled and p.ordering == 2
+    assert all(a is b for a, b in zip((st.indptr, st.indices, st.upper_indptr, st.upper_indices),
+                                      arrays))  # the same arrays: the solver keeps its analysis
+    far = (f + nf // 2) % nf  # a face half the surface away: a pair that couples new nodes
+    st.restore_pattern(np.array([f * nf + far]))
+    assert st.indptr is not arrays[0] and len(st.indices) > len(arrays[1])
+    data = np.zeros(len(st.indices))  # the tangent's values still fit its positions
+    assert p.evaluate(m.initial_state(), True).tangent.shape == data.shape

@@ -151,6 +151,9 @@ def _ordering_choice(upper, full, symmetric: bool):
     """(the ordering a solver takes, its GFlop, {ordering: GFlop} of each analysed alone)."""
     ls = _pardiso_or_skip()
     ls.factorize(upper if symmetric else None, full)
+    assert ls.analyses == 2  # each ordering once, the loser's handle released
+    b = full @ np.linspace(1.0, 2.0, full.shape[0])  # the kept handle's factors are the matrix's
+    assert np.linalg.norm(full @ ls.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
     counts = {}
     given = upper if symmetric else full
     for order in (2, 0):  # METIS nested dissection, approximate minimum degree
@@ -166,7 +169,7 @@ def _ordering_choice(upper, full, symmetric: bool):
 @pytest.mark.parametrize("symmetric", [True, False])
 def test_pardiso_takes_the_ordering_with_fewer_flops(tangent, five_turn_tangent, symmetric):
     # one turn: nested dissection needs fewer flops; the slender five-turn coil: minimum degree
-    # (analysed first, then analysed again); each case takes its cheaper ordering
+    # (analysed first, so that its handle is the one kept); each case takes its cheaper ordering
     chosen = []
     for upper, full in (tangent[:2], five_turn_tangent):
         order, gflop, counts = _ordering_choice(upper, full, symmetric)
@@ -175,6 +178,14 @@ def test_pardiso_takes_the_ordering_with_fewer_flops(tangent, five_turn_tangent,
         assert order == min(counts, key=counts.get)
         chosen.append(order)
     assert sorted(chosen) == [0, 2]  # both outcomes were exercised
+
+
+def test_a_given_ordering_is_analysed_alone(tangent):
+    upper, full, b = tangent
+    ls = _pardiso_or_skip()
+    ls.factorize(upper, full, ordering=0)  # minimum degree, which the one-turn coil would not take
+    assert (ls.analyses, int(ls._pardiso.iparm[1])) == (1, 0)
+    assert np.linalg.norm(full @ ls.solve(b) - b) <= 1e-9 * np.linalg.norm(b)
 
 
 def test_single_precision_factors_precondition_to_double_accuracy(five_turn_system):

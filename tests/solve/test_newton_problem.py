@@ -267,9 +267,9 @@ class Recording(LinearSolver):
         super().__init__("pardiso")
         self.kinds = []
 
-    def factorize(self, upper, full):
+    def factorize(self, upper, full, ordering=None):
         self.kinds.append("symmetric" if upper is not None else "unsymmetric")
-        super().factorize(upper, full)
+        super().factorize(upper, full, ordering)
 
 
 @pytest.mark.parametrize("skew, krylov, kinds", [

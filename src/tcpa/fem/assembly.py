@@ -260,6 +260,11 @@ class Structure:
         return self.contact.seconds + self._contact_assembly_seconds
 
     @property
+    def contact_coupled(self) -> bool:
+        """Whether the sparse pattern couples contact pairs (it grew since the model was built)."""
+        return len(self._contact_keys) > 0
+
+    @property
     def pattern_keys(self) -> np.ndarray:
         """The (slave face, master face) pairs the sparse pattern couples, as sorted keys
         slave · n_faces + master: what the pattern grew by since the model was built."""
@@ -284,9 +289,15 @@ class Structure:
         self._contact_keys = np.union1d(self._contact_keys, new)
         self._contact_conn = np.hstack([self.contact.slave_faces[self._contact_keys // nf],
                                         F[self._contact_keys % nf]])
+        before = (self.indptr, self.indices, self.upper_indptr, self.upper_indices)
         self._build_pattern(self._status, self.free_nodes)
-        self.pos = [free_pair_positions(b.conn, self.dof_map, self.indptr, self.indices)
-                    for b in self.blocks]
+        if np.array_equal(self.indptr, before[0]) and np.array_equal(self.indices, before[1]):
+            # the new pairs couple only nodes coupled already: the same pattern, kept as the
+            # same arrays, so that the linear solver keeps its analysis of it
+            self.indptr, self.indices, self.upper_indptr, self.upper_indices = before
+        else:
+            self.pos = [free_pair_positions(b.conn, self.dof_map, self.indptr, self.indices)
+                        for b in self.blocks]
         self._contact_pos = free_pair_positions(self._contact_conn, self.dof_map, self.indptr,
                                                 self.indices)
 

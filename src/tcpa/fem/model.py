@@ -68,6 +68,15 @@ class Equilibrium:
     def update(self, state: State, du: np.ndarray, step: float) -> State:
         return self.structure.update(state, du, step)
 
+    @property
+    def ordering(self) -> int | None:
+        """PARDISO's ordering for the tangent's pattern: METIS's nested dissection (2) once the
+        pattern couples turns in contact (on every such pattern measured it counted 1.5–1.9×
+        fewer factorisation flops than minimum degree, docs/model.md "Solution procedure"), else
+        None (the cheaper of the two, by PARDISO's count). Decided by the pattern alone, so that
+        a resumed run, which grows its pattern back at once, factorises as the uninterrupted one."""
+        return 2 if self.structure.contact_coupled else None
+
     def symmetric_part(self, tangent: np.ndarray):
         """The upper triangle of the tangent's symmetric part (K + Kᵀ)/2 where the tangent is
         unsymmetric only by CalculiX's thermal kinematics (thermal_measure = 'gradient': its

@@ -11,7 +11,9 @@ factorisation (phase 22) and the solve (33). The ordering is approximate minimum
 METIS's nested dissection, whichever PARDISO's analysis counts the fewer flops for (measured
 2026-12-20, one core: the default coil's 19 083 DOF, minimum degree, 6.13 GFlop against 6.68 and
 0.26 s a factorisation against 0.30 s; once its turns touch, nested dissection, 10.6 against
-13.7; a 20-annulus section's 75 603 DOF, nested dissection, 116 against 480). Cholesky (matrix
+13.7; a 20-annulus section's 75 603 DOF, nested dissection, 116 against 480), each analysed
+once in a handle of its own; or the one the caller gives (a pattern coupled by contact: nested
+dissection, tcpa.fem.model.Equilibrium.ordering). Cholesky (matrix
 type 2) was measured too and not taken: 6 % faster on the default coil's pattern, no faster on
 its contact pattern, and a tangent heated from the unloaded shape is indefinite anyway.
 'mumps': MUMPS (python-mumps, sequential), symmetric LDLᵀ with pivoting on the upper triangle,
@@ -96,10 +98,12 @@ class LinearSolver:
             except (ImportError, OSError):
                 self.kind = "superlu"
 
-    def factorize(self, upper: sp.csr_matrix | None, full: sp.csr_matrix) -> None:
+    def factorize(self, upper: sp.csr_matrix | None, full: sp.csr_matrix,
+                  ordering: int | None = None) -> None:
         """Factorise K (upper: its upper triangle, for PARDISO and MUMPS, or None where K is not
         symmetric; full: all of it, for the refinement and SuperLU). The factors are kept for
-        solve() until the next factorize()."""
+        solve() until the next factorize(). ordering: PARDISO's ordering for a new pattern's
+        analysis (see _analyse; None: the cheaper of the two)."""
         t0 = time.perf_counter()
         symmetric = upper is not None
         given = upper if symmetric else full
@@ -111,7 +115,7 @@ class LinearSolver:
                 self._ia = (given.indptr + 1).astype(np.int32)
                 self._ja = (given.indices + 1).astype(np.int32)
                 # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
-                self._analyse(-2 if symmetric else 11, data)
+                self._analyse(-2 if symmetric else 11, data, ordering)
             err = self._call(22, data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
@@ -143,21 +147,24 @@ class LinearSolver:
         """PARDISO's ordering and symbolic analysis (phase 11) of the stored pattern as matrix
         type mtype, with the given ordering (iparm(2): 0 approximate minimum degree, 2 METIS's
         nested dissection) or else with whichever of the two the analysis counts the fewer
-        factorisation flops for (minimum degree analysed first: where nested dissection wins,
-        as on the contact patterns measured, its analysis is the one kept)."""
+        factorisation flops for (ties: minimum degree). The two are analysed in two PARDISO
+        handles and the loser's released, so that neither is analysed twice."""
         ps = self._pardiso
         ps.mtype = mtype
-        b = np.zeros(len(self._ia) - 1)
-        best = None  #: (flops, ordering) of the cheapest analysis so far
-        for order in ((0, 2) if ordering is None else (ordering,)):
-            if best is not None:
-                self._call(-1, data, b)  # the previous analysis
-            flops = self._analyse_once(mtype, data, order)
-            if best is None or flops < best[0]:
-                best = (flops, order)
-        if best[1] != ps.iparm[1]:  # the better one was the first: analyse it again
-            self._call(-1, data, b)
-            self._analyse_once(mtype, data, best[1])
+        if ordering is not None:
+            self._analyse_once(mtype, data, ordering)
+        else:
+            first = self._analyse_once(mtype, data, 0)
+            kept = (ps.pt.copy(), ps.iparm.copy())  # minimum degree's handle and its counts
+            ps.pt[:] = 0  # a second, empty handle
+            if self._analyse_once(mtype, data, 2) >= first:  # minimum degree's is kept
+                self._call(-1, data, np.zeros(len(self._ia) - 1))  # frees the second handle
+                ps.pt[:], ps.iparm[:] = kept
+            else:  # nested dissection's: the first handle is freed
+                mine = ps.pt.copy()
+                ps.pt[:] = kept[0]
+                self._call(-1, data, np.zeros(len(self._ia) - 1))
+                ps.pt[:] = mine
         # MKL's default iparm(8) = 2 refines every solve twice (three triangular solves),
         # perturbed pivots or not; 0 refines only after perturbed pivots. After those, solve()
         # refines against the full matrix itself when the residual asks for it.

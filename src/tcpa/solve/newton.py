@@ -118,7 +118,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                 part = None if exact or in_use[0] is not None or opts.krylov_iterations == 0 else \
                     getattr(problem, "symmetric_part", lambda d: None)(tangent_data)
                 approx = part is not None
-                solver.factorize(*((part, in_use[1]) if approx else in_use))
+                solver.factorize(*((part, in_use[1]) if approx else in_use),
+                                 ordering=getattr(problem, "ordering", None))
                 status.factorizations += 1
                 timings.factorizations += 1
                 shifted = (not approx and in_use[0] is not None and problem.conservative
@@ -129,7 +130,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                     du = _krylov_step(in_use[1], r, solver, opts, status, timings)
                     if du is None:  # those factors do not do here: the tangent's own for this call
                         exact, approx = True, False
-                        solver.factorize(*in_use)
+                        solver.factorize(*in_use, ordering=getattr(problem, "ordering", None))
                         status.factorizations += 1
                         timings.factorizations += 1
             if du is None:

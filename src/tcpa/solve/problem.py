@@ -51,6 +51,8 @@ class Problem(Protocol):
 
     # optional: symmetric_part(tangent) -> the upper triangle of (K + Kᵀ)/2 of an unsymmetric
     # tangent close to symmetric, which Newton may factorise in its place (tcpa.solve.newton), or None
+    # optional: ordering -> the linear solver's ordering for the matrices' pattern where the
+    # problem knows the better one (tcpa.solve.linear.LinearSolver.factorize), or None
 
     def matrices(self, tangent: Any) -> tuple[Any, Any]:
         """(upper triangle or None when the tangent is not symmetric, full matrix) for the

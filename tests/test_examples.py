@@ -33,12 +33,11 @@ RTOL = 1e-6
 # tangent of this mesh was factorised)
 COARSE_HOMOCHIRAL = -2.9768673357197746
 COARSE_HETEROCHIRAL = -20.4742666018069
-# the homochiral coil at 43 °C, reached in one 20 °C increment from the last converged state: its
-# first step is taken with that state's own tangent (the tangent predictor, 2026-12-21), and
-# Newton stops 5.7e-8 from the 1.46617783 of a residual of 1e-10 (1.466172085862294 before, 3.9e-6
-# from it, when that step took shifted factors of the heated tangent; 1.4661778263977703 with
-# neither)
-COARSE_PEAK = 1.466177773179295
+# the homochiral coil at 43 °C, reached in one 20 °C increment whose first tangent has negative
+# eigenvalues: its first step is taken with shifted factors (solver.indefinite_shift, 2026-12-21),
+# and Newton stops 3.9e-6 of it from the 1.46617783 of a residual of 1e-10 (1.4661778263977703
+# without the shift, 4e-9 from it by one more quadratic step)
+COARSE_PEAK = 1.466172085862294
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,
                 42.0: 0.3466744958172793}
 COARSE_MAX_DISPLACEMENT = 0.26578964564676855  # read_back's coil (the homochiral one) at 60 °C

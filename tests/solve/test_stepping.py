@@ -26,29 +26,24 @@ class Log:
 
 
 def test_increments_too_large_for_newton_are_cut_back_and_grow_again():
-    # plain Newton on arctan(x - T) from the last state x = T - ΔT takes its first step with that
-    # state's tangent (slope 1), to T - ΔT + arctan(ΔT), and from there converges only within
-    # 1.39 of T: the first 5 °C increment fails (3.6 away), 2.5 converges (1.31 away); the next
-    # try doubles back to 28 °C, and from then on the path predictor (exact for x = T) starts
-    # Newton at the answer. Each increment started from the last state makes that state's
-    # problem too (23 °C: the first tangent's)
+    # plain Newton on arctan(x - T) from x = T - ΔT diverges for ΔT > 1.39: the first 5 °C
+    # increment fails, then 2.5, and 1.25 converges; the next try doubles (2.5 °C), and from then
+    # on the path predictor (exact for x = T) starts Newton at the answer
     model = ToyModel(toy_config())
     a, b = Log(), Log()
     end = run_steps(model, [a, b], solver=LinearSolver("superlu"))
     assert a.seen == b.seen  # every observer, every increment, in order
     tried = [float(T) for T, _ in model.problems]
-    assert tried == [23.0, 28.0, 23.0, 25.5, 23.0, 28.0, 33.0]
-    assert [(s, v) for s, v, _, _ in a.seen] == [(1, 1.0), (2, 25.5), (2, 28.0), (2, 33.0)]
+    assert tried == [23.0, 28.0, 25.5, 24.25, 26.75, 28.0, 33.0]
+    assert [(s, v) for s, v, _, _ in a.seen] == [(1, 1.0), (2, 24.25), (2, 26.75), (2, 28.0), (2, 33.0)]
     assert all(x == pytest.approx(v, abs=1e-7) for s, v, x, _ in a.seen if s == 2)
     assert end.x == pytest.approx([33.0, 33.0], abs=1e-7)
 
 
 def test_too_few_cutbacks_raise_step_failure_with_the_target():
-    # 10 °C and, cut back once, 5 °C both fail (see above)
     model = ToyModel(toy_config(max_cutbacks=1))
-    model.config = model.config.replace(**{"loading.temperature_step": 10.0})
     log = Log()
-    with pytest.raises(StepFailure, match=r"step 2, increment to T = 28"):
+    with pytest.raises(StepFailure, match=r"step 2, increment to T = 25.5"):
         run_steps(model, [log], solver=LinearSolver("superlu"))
     assert [s[0] for s in log.seen] == [1]  # the load step converged and was observed
 
@@ -73,28 +68,6 @@ def test_the_predictor_extrapolates_the_path():
     assert it.n[2:] == [0] * (len(it.n) - 2)
     assert it.n[1] > 0
     assert np.isclose(log.seen[-1][2], 33.0)
-
-
-class Recording(ToyModel):
-    """The toy model keeping every problem it makes."""
-
-    made: list
-
-    def problem(self, T: float, P: float):
-        p = super().problem(T, P)
-        self.__dict__.setdefault("made", []).append(p)
-        return p
-
-
-def test_an_increment_from_the_last_state_steps_first_along_that_states_tangent():
-    # x = T: the first heating increment (no path yet to extrapolate) starts Newton at the last
-    # state, x = 23. Its first tangent is that state's own (arctan's slope at its root, 1), so
-    # the first step is arctan(5) = 1.373, the tangent predictor's; the new problem's own slope
-    # there is 1/26, whose step (36 °C) overshoots and is halved back by the line search
-    model = Recording(toy_config(line_search=True))
-    run_steps(model, [], solver=LinearSolver("superlu"))
-    heated = next(p for p in model.made if p.target[0] == 28.0)
-    assert heated.evaluations[1] == pytest.approx(np.full(2, 23.0 + np.arctan(5.0)))
 
 
 class Touching(ToyModel):

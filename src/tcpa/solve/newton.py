@@ -42,17 +42,10 @@ class NewtonStatus:
 
 
 def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
-           timings: Timings, accept_stagnation: bool = False,
-           first_tangent: Problem | None = None) -> tuple[Any, NewtonStatus]:
+           timings: Timings, accept_stagnation: bool = False) -> tuple[Any, NewtonStatus]:
     """Solve problem.evaluate(x).residual = 0 starting from state. Returns the new state (the
     input state if not converged) and the status, whose `evaluation` is that of the returned
     state when converged.
-
-    first_tangent: a problem whose tangent at state is the first iteration's in place of
-    problem's own (an increment started from the last converged state: that state's own
-    problem, whose tangent is the path's, so that the first step is the tangent predictor's;
-    problem's tangent there carries the stress of a thermal strain that jumped while the body
-    stood still, and is often indefinite). It must share problem's unknowns and pattern.
 
     Converged when ‖r‖ <= max(rtol ‖r₀‖, atol) and the last correction's largest component is
     <= utol (mm; rad for the reference rotation). At opts.max_iterations, an iteration whose
@@ -79,10 +72,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     next iterate's tangent is factorised (_shift_indefinite).
     """
     t0 = time.perf_counter()
-    ev = problem.evaluate(state, first_tangent is None)
+    ev = problem.evaluate(state, True)
     r, data, energy = ev.residual, ev.tangent, ev.energy
-    if first_tangent is not None:
-        data = first_tangent.evaluate(state, True).tangent
     tangent_active = ev.active  #: the active constraints where the factorised tangent was formed
     timings.assembly += time.perf_counter() - t0
     rn = float(np.linalg.norm(r))

@@ -156,11 +156,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     if use:
                         new, status = newton(problem, guess, opts, solver, timings)
                 if status is None or not status.converged:
-                    # from the last converged state, the first step with that state's own tangent
-                    # (the tangent predictor: newton's first_tangent)
-                    first = model.problem(T_of(x), P_of(x)) if T_of(x) != T else None
-                    new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True,
-                                         first_tangent=first)
+                    new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)
                 if status.converged:
                     previous = (x, state)
                     state, x = model.commit(new), (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)

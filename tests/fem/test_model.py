@@ -125,5 +125,5 @@ def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_and_keeps_i
     far = (f + nf // 2) % nf  # a face half the surface away: a pair that couples new nodes
     st.restore_pattern(np.array([f * nf + far]))
     assert st.indptr is not arrays[0] and len(st.indices) > len(arrays[1])
-    data = np.zeros(len(st.indices))  # the tangent's values still fit its positions
-    assert p.evaluate(m.initial_state(), True).tangent.shape == data.shape
+    # the tangent's values still fit the grown pattern's positions
+    assert p.evaluate(m.initial_state(), True).tangent.shape == (len(st.indices),)

@@ -108,10 +108,10 @@ class Wall(ToyModel):
     law's smoothing δ = 0.1 and a step limit of 0.05 (the residual does not see the wall)."""
 
     wall, delta, limit = 25.6, 0.1, 0.05
-    contact_smoothing = delta
 
     def problem(self, T: float, P: float):
         p = super().problem(T, P)
+        p.active_gap = self.delta
         self.problems[-1] = (T, P, p)
         return p
 

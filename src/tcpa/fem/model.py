@@ -246,13 +246,6 @@ class SolidModel:
         finite = cr.gap[np.isfinite(cr.gap)]
         return float(finite.min()) if len(finite) else np.inf
 
-    @property
-    def contact_smoothing(self) -> float:
-        """mm, the contact law's smoothing δ: points carry force below this gap (nan without
-        contact)."""
-        c = self.structure.contact
-        return c.smoothing if c is not None else np.nan
-
     def touching(self, state: State) -> bool:
         """Whether any contact point of the state carries force (gap below the smoothing δ)."""
         c = self.structure.contact

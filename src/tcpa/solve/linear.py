@@ -154,17 +154,15 @@ class LinearSolver:
         if ordering is not None:
             self._analyse_once(mtype, data, ordering)
         else:
-            first = self._analyse_once(mtype, data, 0)
-            kept = (ps.pt.copy(), ps.iparm.copy())  # minimum degree's handle and its counts
+            flops_md = self._analyse_once(mtype, data, 0)
+            md = (ps.pt.copy(), ps.iparm.copy())  # minimum degree's handle and its counts
             ps.pt[:] = 0  # a second, empty handle
-            if self._analyse_once(mtype, data, 2) >= first:  # minimum degree's is kept
-                self._call(-1, data, np.zeros(len(self._ia) - 1))  # frees the second handle
-                ps.pt[:], ps.iparm[:] = kept
-            else:  # nested dissection's: the first handle is freed
-                mine = ps.pt.copy()
-                ps.pt[:] = kept[0]
-                self._call(-1, data, np.zeros(len(self._ia) - 1))
-                ps.pt[:] = mine
+            flops_nd = self._analyse_once(mtype, data, 2)
+            nd = (ps.pt.copy(), ps.iparm.copy())
+            keep, lose = (md, nd) if flops_nd >= flops_md else (nd, md)
+            ps.pt[:] = lose[0]
+            self._call(-1, data, np.zeros(len(self._ia) - 1))  # frees the loser's handle
+            ps.pt[:], ps.iparm[:] = keep
         # MKL's default iparm(8) = 2 refines every solve twice (three triangular solves),
         # perturbed pivots or not; 0 refines only after perturbed pivots. After those, solve()
         # refines against the full matrix itself when the residual asks for it.

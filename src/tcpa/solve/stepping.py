@@ -71,16 +71,16 @@ def schedule(start: float, end: float, step: float) -> list[float]:
     return [start + (end - start) * min(1.0, (i + 1) * step / abs(end - start)) for i in range(n)]
 
 
-def _to_first_contact(model: SolidModel, predict: Callable[[float], State],
+def _to_first_contact(model: SolidModel, predict: Callable[[float], State], delta: float,
                       halvings: int = 12) -> State | None:
     """The path predictor shortened to where the contact surfaces first touch: predict(f) is the
     extrapolated guess at fraction f of the full one, which penetrates. The largest fraction
-    (by bisection, to 2⁻¹² of it) whose deepest penetration is at most the law's smoothing δ,
+    (by bisection, to 2⁻¹² of it) whose deepest penetration is at most the law's smoothing δ
+    (delta, mm: the problem's active_gap),
     taken at once where it lies between δ/2 and δ, so that the closest points already carry
     stiffness in the first tangent; None where no fraction above 2⁻¹² qualifies. The
     increment's first Newton step then starts at contact instead of from the last state, a
     whole temperature increment before it."""
-    delta = model.contact_smoothing
     low, high, best = 0.0, 1.0, None
     for _ in range(halvings):
         fraction = 0.5 * (low + high)
@@ -149,7 +149,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     guess = predict(1.0)
                     if not model.touching(state):
                         if model.penetrates(guess):
-                            guess = _to_first_contact(model, predict)
+                            guess = _to_first_contact(model, predict, problem.active_gap)
                         use = guess is not None
                     else:
                         use = problem.evaluate(guess, False).energy < problem.evaluate(held, False).energy

@@ -109,17 +109,18 @@ def test_the_time_spent_on_contact_is_counted_and_is_zero_without_it(coil):
     assert off.structure.contact is None and off.structure.contact_seconds == 0.0
 
 
-def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_and_keeps_its_arrays():
+def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_single_factors_and_keeps_its_arrays():
     m = build_model(config_from_dict(COARSE_COIL))  # its own: the pattern is grown here
     st = m.structure
     p = m.problem(80.0, 0.0)
-    assert not st.contact_coupled and p.ordering is None  # the solver picks by its flop count
+    # the solver picks the ordering by its flop count; double factors for the free coil
+    assert not st.contact_coupled and p.ordering is None and p.factor_precision == "double"
     nf = len(st.contact.surface.faces)
     f = 3
     assert np.array_equal(st.contact.slave_faces[f], st.contact.surface.faces[f])
     arrays = (st.indptr, st.indices, st.upper_indptr, st.upper_indices)
     st.restore_pattern(np.array([f * nf + f]))  # a face against itself: nodes of one element
-    assert st.contact_coupled and p.ordering == 2
+    assert st.contact_coupled and p.ordering == 2 and p.factor_precision == "single"
     assert all(a is b for a, b in zip((st.indptr, st.indices, st.upper_indptr, st.upper_indices),
                                       arrays))  # the same arrays: the solver keeps its analysis
     far = (f + nf // 2) % nf  # a face half the surface away: a pair that couples new nodes

@@ -216,6 +216,36 @@ def test_single_precision_factors_precondition_to_double_accuracy(five_turn_syst
     assert single._data.dtype == np.float64 and rel(single.solve(b)) < 1e-10
 
 
+def test_auto_precision_factorises_each_pattern_as_it_is_told(five_turn_system):
+    # solver.factor_precision = "auto": the precision is decided with each new pattern's
+    # analysis (the model asks for single once contact couples the turns), and kept for it
+    upper, full, b = five_turn_system
+    _pardiso_or_skip()
+    ls = LinearSolver("pardiso", "auto")
+    rel = lambda x: np.linalg.norm(full @ x - b) / np.linalg.norm(b)  # noqa: E731
+    ls.factorize(upper, full)  # told nothing: double
+    assert ls._data.dtype == np.float64 and not ls.single and rel(ls.solve(b)) < 1e-10
+    # the same pattern again: its analysis and precision are kept whatever it is told now
+    ls.factorize(upper, full, precision="single")
+    assert ls._data.dtype == np.float64 and ls.analyses == 2 and ls.single_factorizations == 0
+    # a new pattern (the same matrix on new index arrays, as a grown pattern's would be)
+    upper2 = sp.csr_matrix((upper.data, upper.indices.copy(), upper.indptr.copy()), shape=upper.shape)
+    ls.factorize(upper2, full, precision="single")
+    assert ls._data.dtype == np.float32 and ls.single and ls.analyses == 4
+    assert 1e-8 < rel(ls.solve(b)) < 2e-3 and ls.single_factorizations == 1
+    # an unsymmetric tangent is factorised in double whatever it is told
+    ls.factorize(None, full, precision="single")
+    assert ls._data.dtype == np.float64 and not ls.single and rel(ls.solve(b)) < 1e-10
+    assert (ls.factorizations, ls.single_factorizations) == (4, 1)
+    ls.release()
+    # a solver set to double or single does not listen
+    for setting, dtype in (("double", np.float64), ("single", np.float32)):
+        fixed = LinearSolver("pardiso", setting)
+        fixed.factorize(upper, full, precision="single" if setting == "double" else "double")
+        assert fixed._data.dtype == dtype
+        fixed.release()
+
+
 def test_an_unknown_precision_is_refused():
-    with pytest.raises(ValueError, match="precision = 'half': must be 'double' or 'single'"):
+    with pytest.raises(ValueError, match="precision = 'half': must be 'double', 'single' or 'auto'"):
         LinearSolver("pardiso", "half")

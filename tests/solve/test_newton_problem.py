@@ -267,9 +267,9 @@ class Recording(LinearSolver):
         super().__init__("pardiso")
         self.kinds = []
 
-    def factorize(self, upper, full, ordering=None):
+    def factorize(self, upper, full, ordering=None, precision=None):
         self.kinds.append("symmetric" if upper is not None else "unsymmetric")
-        super().factorize(upper, full, ordering)
+        super().factorize(upper, full, ordering, precision)
 
 
 @pytest.mark.parametrize("skew, krylov, kinds", [

@@ -109,7 +109,7 @@ def test_a_run_resumed_while_its_turns_touch_repeats_the_uninterrupted_numbers(t
 
     doc = copy.deepcopy(CLOSING)
     doc["loading"]["T_end"] = 80.0
-    doc["solver"] = {"factor_precision": "single"}
+    doc["solver"] = {"factor_precision": "auto"}  # double until the turns touch, single after
     cfg = config_from_dict(doc)
     ck, mid = tmp_path / "checkpoint.npz", tmp_path / "mid.npz"
 
@@ -118,7 +118,9 @@ def test_a_run_resumed_while_its_turns_touch_repeats_the_uninterrupted_numbers(t
             if inc.step == 2 and abs(inc.temperature - 63.0) < 1e-9:
                 shutil.copy(ck, mid)
 
-    full = tcpa.simulate(cfg, observers=[Checkpointer(ck), KeepAt()]).curve
+    run = tcpa.simulate(cfg, observers=[Checkpointer(ck), KeepAt()])
+    full = run.curve
+    assert 0 < run.summary["timings_s"]["single_factorizations"] < run.summary["timings_s"]["factorizations"]
     with np.load(mid) as z:
         assert len(z["pattern_keys"]) > 0  # the turns had touched by then
     resumed = tcpa.simulate(cfg, resume=Checkpoint.load(mid, config_hash(resolve(cfg)))).curve

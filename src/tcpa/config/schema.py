@@ -297,14 +297,15 @@ class Solver(_Section):
     linear_solver: str = _f("pardiso", "'pardiso' (MKL PARDISO, symmetric indefinite), 'mumps' "
                             "(MUMPS, symmetric LDLᵀ; python-mumps) or 'superlu'",
                             ("choice", ["pardiso", "mumps", "superlu"]))
-    factor_precision: str = _f("double", "'double' or 'single': the precision of PARDISO's factors of "
-                               "a symmetric tangent and of their solves (unsymmetric tangents, MUMPS "
-                               "and SuperLU: double). Residuals, tangents, GMRES and the tolerances "
-                               "are double either way. Single factors cost about 0.6× the time and "
-                               "half the memory, but solve a soft coil's steps only to 1e-4–5e-2 of "
-                               "the residual: the parametric coil ran 17 % faster, a 20-annulus "
-                               "section 1.6× slower (docs/verification.md)",
-                               ("choice", ["double", "single"]))
+    factor_precision: str = _f("auto", "'auto', 'double' or 'single': the precision of PARDISO's factors "
+                               "of a symmetric tangent and of their solves; 'auto': single once "
+                               "contact couples the turns' pattern, double before (unsymmetric "
+                               "tangents, MUMPS and SuperLU: double). Residuals, tangents, GMRES and "
+                               "the tolerances are double either way. Single factors cost about 0.6× "
+                               "the time and half the memory, but solve a free coil's steps only to "
+                               "1e-4–5e-2 of the residual: single throughout made a 20-annulus "
+                               "section 1.6× slower (docs/model.md 'Solution procedure')",
+                               ("choice", ["auto", "double", "single"]))
 
 @dataclass(frozen=True)
 class Output(_Section):

@@ -77,6 +77,18 @@ class Equilibrium:
         a resumed run, which grows its pattern back at once, factorises as the uninterrupted one."""
         return 2 if self.structure.contact_coupled else None
 
+    @property
+    def factor_precision(self) -> str:
+        """The precision of the tangent's factors where the solver's is 'auto'
+        (`solver.factor_precision`): single once the pattern couples turns in contact, double
+        before. The free coil's soft modes are where single factors lose their digits (on a
+        20-annulus section, GMRES on them failed at almost every new tangent of the free heating,
+        and the run took 93 factorisations against 36); once the turns bear on each other those
+        modes are stiffened, and single factors took as many Newton iterations and factorisations
+        as double ones at 0.6× a factorisation's time (docs/model.md "Solution procedure").
+        Decided by the pattern alone, like the ordering."""
+        return "single" if self.structure.contact_coupled else "double"
+
     def symmetric_part(self, tangent: np.ndarray):
         """The upper triangle of the tangent's symmetric part (K + Kᵀ)/2 where the tangent is
         unsymmetric only by CalculiX's thermal kinematics (thermal_measure = 'gradient': its

@@ -61,12 +61,15 @@ def _mkl_rt() -> str | None:
 class LinearSolver:
     def __init__(self, kind: str = "pardiso", precision: str = "double"):
         """kind: 'pardiso', 'mumps' or 'superlu'; precision: 'double', or 'single' for PARDISO's
-        factors and solves of a symmetric tangent in single precision (unsymmetric ones, and the
-        other solvers, factorise in double either way)."""
-        if precision not in ("double", "single"):
-            raise ValueError(f"precision = {precision!r}: must be 'double' or 'single'")
+        factors and solves of a symmetric tangent in single precision, or 'auto' for whichever
+        factorize() is told for each new pattern (double where it is told nothing). Unsymmetric
+        tangents, and the other solvers, factorise in double either way."""
+        if precision not in ("double", "single", "auto"):
+            raise ValueError(f"precision = {precision!r}: must be 'double', 'single' or 'auto'")
         self.kind = kind
         self.precision = precision
+        self._single = False  #: whether the present pattern's factors are single precision
+        self.single_factorizations = 0  #: of self.factorizations, those in single precision
         self._pardiso = None
         self._analysed = False
         self.timings = {"factorize": 0.0, "solve": 0.0}
@@ -99,26 +102,33 @@ class LinearSolver:
                 self.kind = "superlu"
 
     def factorize(self, upper: sp.csr_matrix | None, full: sp.csr_matrix,
-                  ordering: int | None = None) -> None:
+                  ordering: int | None = None, precision: str | None = None) -> None:
         """Factorise K (upper: its upper triangle, for PARDISO and MUMPS, or None where K is not
         symmetric; full: all of it, for the refinement and SuperLU). The factors are kept for
         solve() until the next factorize(). ordering: PARDISO's ordering for a new pattern's
-        analysis (see _analyse; None: the cheaper of the two)."""
+        analysis (see _analyse; None: the cheaper of the two). precision: 'single' or 'double',
+        that of a new pattern's factors where this solver's precision is 'auto' (None: double);
+        like the ordering it is decided once per pattern."""
         t0 = time.perf_counter()
         symmetric = upper is not None
         given = upper if symmetric else full
         if self.kind == "pardiso":
-            data = given.data.astype(np.float32) if self.single and symmetric else given.data
-            if self._pattern is not given.indptr:  # a new pattern: 1-based index arrays, once
+            new = self._pattern is not given.indptr
+            if new:  # a new pattern: 1-based index arrays, once
                 self.release()  # the old pattern's factors and analysis
+                self._single = symmetric and (self.precision == "single" or (
+                    self.precision == "auto" and precision == "single"))
                 self._pattern = given.indptr
                 self._ia = (given.indptr + 1).astype(np.int32)
                 self._ja = (given.indices + 1).astype(np.int32)
+            data = given.data.astype(np.float32) if self._single else given.data
+            if new:
                 # -2: real symmetric indefinite (Bunch–Kaufman); 11: real unsymmetric
                 self._analyse(-2 if symmetric else 11, data, ordering)
             err = self._call(22, data, np.zeros(given.shape[0]))[1]
             if err:
                 raise LinearSolveError(f"PARDISO factorisation failed (error {err})")
+            self.single_factorizations += self._single
             self._data = data
             self._sol = None  # solve() calls _pardiso_solve (a bound method here would be a cycle)
         elif self.kind == "mumps":
@@ -236,8 +246,8 @@ class LinearSolver:
 
     @property
     def single(self) -> bool:
-        """Whether PARDISO factorises symmetric tangents in single precision."""
-        return self.precision == "single" and self.kind == "pardiso"
+        """Whether PARDISO factorises the present pattern in single precision."""
+        return self._single and self.kind == "pardiso"
 
     @property
     def _dtype(self):

@@ -119,7 +119,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                     getattr(problem, "symmetric_part", lambda d: None)(tangent_data)
                 approx = part is not None
                 solver.factorize(*((part, in_use[1]) if approx else in_use),
-                                 ordering=getattr(problem, "ordering", None))
+                                 ordering=getattr(problem, "ordering", None),
+                                 precision=getattr(problem, "factor_precision", None))
                 status.factorizations += 1
                 timings.factorizations += 1
                 shifted = (not approx and in_use[0] is not None and problem.conservative
@@ -130,7 +131,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                     du = _krylov_step(in_use[1], r, solver, opts, status, timings)
                     if du is None:  # those factors do not do here: the tangent's own for this call
                         exact, approx = True, False
-                        solver.factorize(*in_use, ordering=getattr(problem, "ordering", None))
+                        solver.factorize(*in_use, ordering=getattr(problem, "ordering", None),
+                                         precision=getattr(problem, "factor_precision", None))
                         status.factorizations += 1
                         timings.factorizations += 1
             if du is None:

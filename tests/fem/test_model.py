@@ -120,11 +120,14 @@ def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_single_fact
     assert np.array_equal(st.contact.slave_faces[f], st.contact.surface.faces[f])
     arrays = (st.indptr, st.indices, st.upper_indptr, st.upper_indices)
     st.restore_pattern(np.array([f * nf + f]))  # a face against itself: nodes of one element
-    assert st.contact_coupled and p.ordering == 2 and p.factor_precision == "single"
     assert all(a is b for a, b in zip((st.indptr, st.indices, st.upper_indptr, st.upper_indices),
                                       arrays))  # the same arrays: the solver keeps its analysis
+    # and so it is not coupled by contact: a resumed run, whose fresh solver analyses this
+    # pattern anew, must be told what the uninterrupted run's solver analysed it with
+    assert not st.contact_coupled and p.ordering is None and p.factor_precision == "double"
     far = (f + nf // 2) % nf  # a face half the surface away: a pair that couples new nodes
     st.restore_pattern(np.array([f * nf + far]))
     assert st.indptr is not arrays[0] and len(st.indices) > len(arrays[1])
+    assert st.contact_coupled and p.ordering == 2 and p.factor_precision == "single"
     # the tangent's values still fit the grown pattern's positions
     assert p.evaluate(m.initial_state(), True).tangent.shape == (len(st.indices),)

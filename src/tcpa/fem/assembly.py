@@ -180,6 +180,7 @@ class Structure:
         self._status = status
         nfn = 0 if contact is None else contact.surface.faces.shape[1]
         self._contact_keys = np.zeros(0, dtype=np.int64)  # sf · n_faces + mf, sorted
+        self._contact_grown = False  # whether those pairs couple nodes the mesh does not
         self._contact_conn = np.zeros((0, 2 * nfn), dtype=np.int64)
         self._contact_pos = np.zeros((0, 6 * nfn, 6 * nfn), dtype=np.int32)
         held = np.zeros(0, dtype=np.int64) if held is None else np.asarray(held, dtype=np.int64)
@@ -261,8 +262,11 @@ class Structure:
 
     @property
     def contact_coupled(self) -> bool:
-        """Whether the sparse pattern couples contact pairs (it grew since the model was built)."""
-        return len(self._contact_keys) > 0
+        """Whether contact pairs have grown the sparse pattern beyond the mesh's own couplings
+        (pairs whose nodes the mesh couples already leave it as built, and so does this). It
+        depends on the set of pairs alone, not on the order they came in, so a resumed run,
+        which restores them at once, finds the same answer as the uninterrupted one."""
+        return self._contact_grown
 
     @property
     def pattern_keys(self) -> np.ndarray:
@@ -296,6 +300,7 @@ class Structure:
             # same arrays, so that the linear solver keeps its analysis of it
             self.indptr, self.indices, self.upper_indptr, self.upper_indices = before
         else:
+            self._contact_grown = True
             self.pos = [free_pair_positions(b.conn, self.dof_map, self.indptr, self.indices)
                         for b in self.blocks]
         self._contact_pos = free_pair_positions(self._contact_conn, self.dof_map, self.indptr,

@@ -75,7 +75,7 @@ class Equilibrium:
         fewer factorisation flops than minimum degree, docs/model.md "Solution procedure"), else
         None (the cheaper of the two, by PARDISO's count). Decided by the pattern alone, so that
         a resumed run, which grows its pattern back at once, factorises as the uninterrupted one."""
-        return 2 if self.structure.contact_coupled else None
+        return 2 if getattr(self.structure, "contact_coupled", False) else None
 
     @property
     def factor_precision(self) -> str:
@@ -86,8 +86,10 @@ class Equilibrium:
         and the run took 93 factorisations against 36); once the turns bear on each other those
         modes are stiffened, and single factors took as many Newton iterations and factorisations
         as double ones at 0.6× a factorisation's time (docs/model.md "Solution procedure").
-        Decided by the pattern alone, like the ordering."""
-        return "single" if self.structure.contact_coupled else "double"
+        Decided by the pattern alone, like the ordering. A structure that does not tell whether
+        contact has grown its pattern (the helical-periodic cell's: a 487-DOF pattern) gets
+        double, and the solver's own choice of ordering."""
+        return "single" if getattr(self.structure, "contact_coupled", False) else "double"
 
     def symmetric_part(self, tangent: np.ndarray):
         """The upper triangle of the tangent's symmetric part (K + Kᵀ)/2 where the tangent is

@@ -84,8 +84,9 @@ class Equilibrium:
         before. The free coil's soft modes are where single factors lose their digits (on a
         20-annulus section, GMRES on them failed at almost every new tangent of the free heating,
         and the run took 93 factorisations against 36); once the turns bear on each other those
-        modes are stiffened, and single factors took as many Newton iterations and factorisations
-        as double ones at 0.6× a factorisation's time (docs/model.md "Solution procedure").
+        modes are stiffened, and single factors took about as many factorisations as double ones
+        (21 against 19 there from the closing on; 37 against 38 on the parametric coil) at 0.6×
+        a factorisation's time (docs/model.md "Solution procedure").
         Decided by the pattern alone, like the ordering. A structure that does not tell whether
         contact has grown its pattern (the helical-periodic cell's: a 487-DOF pattern) gets
         double, and the solver's own choice of ordering."""

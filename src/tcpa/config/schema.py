@@ -304,7 +304,7 @@ class Solver(_Section):
                                "the tolerances are double either way. Single factors cost about 0.6× "
                                "the time and half the memory, but solve a free coil's steps only to "
                                "1e-4–5e-2 of the residual: single throughout made a 20-annulus "
-                               "section 1.6× slower (docs/model.md 'Solution procedure')",
+                               "section 1.5–1.6× slower (docs/model.md 'Solution procedure')",
                                ("choice", ["auto", "double", "single"]))
 
 @dataclass(frozen=True)

@@ -75,7 +75,7 @@ class Equilibrium:
         fewer factorisation flops than minimum degree, docs/model.md "Solution procedure"), else
         None (the cheaper of the two, by PARDISO's count). Decided by the pattern alone, so that
         a resumed run, which grows its pattern back at once, factorises as the uninterrupted one."""
-        return 2 if getattr(self.structure, "contact_coupled", False) else None
+        return 2 if self._contact_coupled else None
 
     @property
     def factor_precision(self) -> str:
@@ -90,7 +90,12 @@ class Equilibrium:
         Decided by the pattern alone, like the ordering. A structure that does not tell whether
         contact has grown its pattern (the helical-periodic cell's: a 487-DOF pattern) gets
         double, and the solver's own choice of ordering."""
-        return "single" if getattr(self.structure, "contact_coupled", False) else "double"
+        return "single" if self._contact_coupled else "double"
+
+    @property
+    def _contact_coupled(self) -> bool:
+        """Whether contact has grown the structure's pattern (False where it does not tell)."""
+        return getattr(self.structure, "contact_coupled", False)
 
     def symmetric_part(self, tangent: np.ndarray):
         """The upper triangle of the tangent's symmetric part (K + Kᵀ)/2 where the tangent is

@@ -118,9 +118,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                 part = None if exact or in_use[0] is not None or opts.krylov_iterations == 0 else \
                     getattr(problem, "symmetric_part", lambda d: None)(tangent_data)
                 approx = part is not None
-                solver.factorize(*((part, in_use[1]) if approx else in_use),
-                                 ordering=getattr(problem, "ordering", None),
-                                 precision=getattr(problem, "factor_precision", None))
+                solver.factorize(*((part, in_use[1]) if approx else in_use), **_pattern_hints(problem))
                 status.factorizations += 1
                 timings.factorizations += 1
                 shifted = (not approx and in_use[0] is not None and problem.conservative
@@ -131,8 +129,7 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                     du = _krylov_step(in_use[1], r, solver, opts, status, timings)
                     if du is None:  # those factors do not do here: the tangent's own for this call
                         exact, approx = True, False
-                        solver.factorize(*in_use, ordering=getattr(problem, "ordering", None),
-                                         precision=getattr(problem, "factor_precision", None))
+                        solver.factorize(*in_use, **_pattern_hints(problem))
                         status.factorizations += 1
                         timings.factorizations += 1
             if du is None:
@@ -203,6 +200,14 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     status.message = (f"not converged in {it} iterations "
                       f"(residual {rn:.3g} N, tolerance {tol:.3g} N)")
     return _stalled(state, status, best, opts, accept_stagnation)
+
+
+def _pattern_hints(problem: Problem) -> dict:
+    """What the problem asks of the solver for a new sparsity pattern's analysis: its ordering
+    and its factors' precision (None where it does not say); read at each factorisation, since
+    the pattern can grow within a Newton call."""
+    return {"ordering": getattr(problem, "ordering", None),
+            "precision": getattr(problem, "factor_precision", None)}
 
 
 def _shift_indefinite(solver: LinearSolver, matrices, sigma: float, status: NewtonStatus,

@@ -149,10 +149,14 @@ def test_notebook_runs(tmp_path):
 
 
 # design_and_drive's coarse map (α_f 40° and 60°, spring index 4, 0.1 N, to 80 °C in 20 °C steps)
-# and the drive of its best design (0.12 A square wave at 0.01 Hz through 10 Ω, still air)
+# and the drive of its best design (0.12 A square wave at 0.01 Hz through 10 Ω, still air).
+# The stroke amplitude is a difference of two strokes and carries the Newton tolerance's error at
+# 1e-6: with the quadratic predictor in the heating and cooling (2026-12-21) it is
+# 3.923516948375611, 1.3e-6 below the 3.9235221699 of a residual of 1e-11; it was
+# 3.923522148917323 before.
 COARSE_DESIGN = {"best_angle": 60.0, "best_index": 4.0, "specific_work": 3.6082316721761867,
                  "time_constant": 102.00365216388967, "T_max": 77.83873255522629,
-                 "stroke_amplitude": 3.923522148917323}
+                 "stroke_amplitude": 3.923516948375611}
 
 
 def test_design_and_drive_coarse(tmp_path):

@@ -80,11 +80,11 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
         log.write(f"tcpa: {len(model.mesh.nodes)} nodes, {model.mesh.n_elements} elements, "
                   f"{st.n_dofs} DOF (mesh {model.mesh_seconds:.1f} s, setup {t_setup:.1f} s)")
     recorder = CurveRecorder(model, keep_fields)
-    start = state0 = previous0 = None
+    start = state0 = previous0 = earlier0 = None
     context = RunContext(model, resolved, key, recorder, t_start)
     if resume is not None:
         recorder.restore(resume.records, resume.L_loaded)
-        start, state0, previous0 = resume.start, resume.state, resume.previous
+        start, state0, previous0, earlier0 = resume.start, resume.state, resume.previous, resume.earlier
         if resume.pattern is not None:
             model.restore_pattern(resume.pattern)
         context.resumed_fields = resume.n_fields
@@ -100,7 +100,7 @@ def simulate(cfg: Config, *, progress: bool = False, observers: Sequence = (),
     completed, failure, error, state = False, None, None, state0
     try:
         state = run_steps(model, chain, state=state0, start=start, previous=previous0, solver=solver,
-                          timings=timings,
+                          timings=timings, earlier=earlier0,
                           deadline=None if budget_s is None else time.monotonic() + budget_s)
         completed = True
     except StepFailure as exc:

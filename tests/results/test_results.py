@@ -83,6 +83,34 @@ def test_a_checkpoint_of_another_config_is_refused(tmp_path):
         Checkpoint.load(tmp_path / "checkpoint.npz", config_hash(resolve(other)))
 
 
+def test_a_resume_in_the_heating_keeps_the_quadratic_predictors_memory(tmp_path):
+    # from the third heating increment on the first guess is the parabola through the last three
+    # increments: the checkpoint keeps the one before the previous one, and the resumed run
+    # continues with the same guesses (without it, its next guess would be linear and Newton
+    # would stop elsewhere within its tolerance)
+    from tcpa.config import config_from_dict
+    from tcpa.results.observers import Checkpointer
+    from tests.support import COARSE_COIL
+
+    cfg = config_from_dict({**COARSE_COIL, "loading": {"load": 0.05, "T_end": 53.0, "load_increments": 1},
+                            "output": {"xdmf": False, "plot": False}})
+    ck, mid = tmp_path / "checkpoint.npz", tmp_path / "mid.npz"
+
+    class KeepAt:
+        def on_increment(self, inc):
+            if inc.step == 2 and inc.temperature == 38.0:
+                shutil.copy(ck, mid)
+
+    full = tcpa.simulate(cfg, observers=[Checkpointer(ck), KeepAt()], keep_fields=False).curve
+    resume = Checkpoint.load(mid, config_hash(resolve(cfg)))
+    assert resume.start == (2, 38.0)
+    assert resume.previous[0] == 33.0 and resume.earlier[0] == 28.0
+    assert resume.earlier[1].u.shape == resume.state.u.shape
+    resumed = tcpa.simulate(cfg, resume=resume, keep_fields=False).curve
+    assert resumed.temperature.tolist() == full.temperature.tolist()
+    assert resumed.length.to_numpy() == pytest.approx(full.length.to_numpy(), rel=1e-13, abs=1e-13)
+
+
 @pytest.mark.slow
 def test_result_in_memory_saves_the_folder_tcpa_run_writes_and_loads_back(tmp_path):
     # Newton converged as far as in the earlier version, whose defaults were these tolerances

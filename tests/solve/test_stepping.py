@@ -7,7 +7,7 @@ import pytest
 
 from tcpa.solve.linear import LinearSolver
 from tcpa.solve.stepping import StepFailure, run_steps, schedule
-from tests.solve.toy import ToyModel, toy_config
+from tests.solve.toy import ToyModel, ToyProblem, toy_config
 
 
 def test_schedule_hits_the_end_with_a_shorter_last_increment():
@@ -70,13 +70,62 @@ def test_the_predictor_extrapolates_the_path():
     assert np.isclose(log.seen[-1][2], 33.0)
 
 
+class Parabola(ToyModel):
+    """The toy whose path bends: x = T + (T - 23)² / 10."""
+
+    def problem(self, T: float, P: float) -> ToyProblem:
+        self.problems.append((T, P))
+        return ToyProblem(np.full(2, T + (T - 23.0) ** 2 / 10.0))
+
+
+def _iterations(model, step: int) -> list[int]:
+    """Newton's iterations at each converged increment of the step."""
+    n = []
+
+    class Iterations:
+        def on_increment(self, inc):
+            if inc.step == step:
+                n.append(inc.status.iterations)
+
+    run_steps(model, [Iterations()], solver=LinearSolver("superlu"))
+    return n
+
+
+def test_in_the_heating_the_predictor_follows_the_parabola_through_the_last_three_increments():
+    # exact for a quadratic path, unevenly spaced too (the last increment is half as long): from
+    # the third heating increment on Newton starts at the answer. The linear guess misses the
+    # parabola by 1 °C² / 10 = 0.1 at every increment (0.05 at the last), so it iterates.
+    cfg = toy_config(line_search=True).replace(**{"loading.temperature_step": 1.0,
+                                                  "loading.T_end": 28.5})
+    n = _iterations(Parabola(cfg), 2)
+    assert len(n) == 6 and n[0] > 0 and n[1] > 0
+    assert n[2:] == [0, 0, 0, 0]
+    # touching surfaces: the linear guess (taken where it lowers the energy), iterations throughout
+    touching = Parabola(cfg)
+    touching.touching = lambda state: True
+    assert all(k > 0 for k in _iterations(touching, 2))
+
+
+def test_the_load_ramp_extrapolates_linearly():
+    # the load step's path x = T0 + λ² (a quadratic in the load factor): the guess stays linear
+    # there, so every load increment iterates, exact as a parabola would be
+    class Pulled(ToyModel):
+        def problem(self, T, P):
+            self.problems.append((T, P))
+            return ToyProblem(np.full(2, T + (P / 10.0) ** 2))
+
+    cfg = toy_config(line_search=True).replace(**{"loading.load": 10.0, "loading.load_increments": 5})
+    loads = _iterations(Pulled(cfg), 1)
+    assert len(loads) == 5 and all(k > 0 for k in loads)
+
+
 class Touching(ToyModel):
     """The toy as if its surfaces touched, with a predictor that overshoots the path tenfold."""
 
     def touching(self, state) -> bool:
         return True
 
-    def extrapolate(self, state, previous, factor):
+    def extrapolate(self, state, previous, factor, earlier=None, curvature=0.0, ratio=1.0):
         return super().extrapolate(state, previous, 10.0 * factor)
 
 

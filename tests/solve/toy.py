@@ -74,8 +74,11 @@ class ToyModel:
     def penetrates(self, state) -> bool:
         return False
 
-    def extrapolate(self, state, previous, factor):
-        return ToyState(state.x + factor * (state.x - previous.x))
+    def extrapolate(self, state, previous, factor, earlier=None, curvature=0.0, ratio=1.0):
+        guess = state.x + factor * (state.x - previous.x)
+        if earlier is not None:
+            guess = guess + curvature * ((state.x - previous.x) - ratio * (previous.x - earlier.x))
+        return ToyState(guess)
 
     def commit(self, state):
         return state  # no history

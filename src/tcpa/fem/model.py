@@ -233,12 +233,21 @@ class SolidModel:
         C, E = self.material_arrays(T)
         return Equilibrium(self.structure, C, E, self.load_vector(P))
 
-    def extrapolate(self, state: State, previous: State, factor: float) -> State:
-        """state + factor (state - previous): a first guess for the next increment (u, u_ref and
-        the rotation vector ψ are all additive coordinates)."""
-        guess = State(state.u + factor * (state.u - previous.u),
-                      state.u_ref + factor * (state.u_ref - previous.u_ref),
-                      state.psi + factor * (state.psi - previous.psi), state.history)
+    def extrapolate(self, state: State, previous: State, factor: float, earlier: State | None = None,
+                    curvature: float = 0.0, ratio: float = 1.0) -> State:
+        """A first guess for the next increment: state + factor (state - previous), and with an
+        earlier state the quadratic term + curvature ((state - previous) - ratio (previous -
+        earlier)) (the path's second divided difference, in the weights the caller works out
+        from the increments' values; u, u_ref and the rotation vector ψ are all additive
+        coordinates)."""
+        def along(a: np.ndarray, b: np.ndarray, c: np.ndarray | None) -> np.ndarray:
+            guess = a + factor * (a - b)
+            return guess if c is None else guess + curvature * ((a - b) - ratio * (b - c))
+
+        e = earlier
+        guess = State(along(state.u, previous.u, None if e is None else e.u),
+                      along(state.u_ref, previous.u_ref, None if e is None else e.u_ref),
+                      along(state.psi, previous.psi, None if e is None else e.psi), state.history)
         guess.psi[self.structure.fixed_ref[3:]] = 0.0
         self.structure.apply_reference(guess)
         return guess

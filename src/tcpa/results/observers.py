@@ -109,7 +109,7 @@ class ResultWriter:
 @dataclass
 class Checkpoint:
     """A converged increment to resume from: the curve's records, the loaded length, where the
-    steps stand and the state (with the predictor's previous state)."""
+    steps stand and the state (with the predictor's previous and earlier states)."""
 
     records: list[dict]
     L_loaded: float | None
@@ -118,6 +118,7 @@ class Checkpoint:
     previous: tuple[float, Any] | None
     n_fields: int
     pattern: np.ndarray | None = None  #: the sparse pattern's growth (Increment.pattern)
+    earlier: tuple[float, Any] | None = None  #: the predictor's earlier state (Increment.earlier)
 
     @classmethod
     def load(cls, path: str | Path, key: str) -> "Checkpoint":
@@ -142,11 +143,15 @@ class Checkpoint:
         records = [{c: (int(table[c][i]) if c in ("step", "newton_iterations") else float(table[c][i]))
                     for c in table} for i in range(n)]
         L = ck["L_loaded"]
-        previous = None
+        previous = earlier = None
         if "prev_u" in ck:
             previous = (float(ck["prev_value"]), State(ck["prev_u"], ck["prev_u_ref"], ck["prev_psi"]))
+        if "earlier_u" in ck:
+            earlier = (float(ck["earlier_value"]),
+                       State(ck["earlier_u"], ck["earlier_u_ref"], ck["earlier_psi"]))
         return cls(records, float(L[0]) if len(L) else None, (int(ck["step"]), float(ck["value"])),
-                   checkpoint_state(ck), previous, int(ck["n_fields"]), ck.get("pattern_keys"))
+                   checkpoint_state(ck), previous, int(ck["n_fields"]), ck.get("pattern_keys"),
+                   earlier)
 
 
 def checkpoint_state(ck) -> Any:
@@ -180,7 +185,7 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
                     L_loaded: float | None, inc, n_fields: int) -> None:
     """checkpoint.npz of a converged increment: the curve's records by column (the common ones
     and the model's extra), the loaded length (mm), where the steps stand, the state and the
-    predictor's previous state."""
+    predictor's previous and earlier states."""
     arrays = {f"curve.{c}": np.array([r[c] for r in records], dtype=float)
               for c in list(RECORD_COLUMNS) + list(extra)}
     state = inc.state
@@ -194,6 +199,9 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
     if inc.previous is not None:
         arrays.update(prev_value=np.array(inc.previous[0]), prev_u=inc.previous[1].u,
                       prev_u_ref=inc.previous[1].u_ref, prev_psi=inc.previous[1].psi)
+    if inc.earlier is not None:
+        arrays.update(earlier_value=np.array(inc.earlier[0]), earlier_u=inc.earlier[1].u,
+                      earlier_u_ref=inc.earlier[1].u_ref, earlier_psi=inc.earlier[1].psi)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     write_atomic(path, buf.getvalue())

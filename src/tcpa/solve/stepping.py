@@ -34,6 +34,8 @@ class Increment:
     pattern: np.ndarray | None = None  #: what the sparse pattern has grown by for contact
     #: (SolidModel.pattern_keys), which a checkpoint keeps: a resumed run then factorises the
     #: same matrices as the uninterrupted one, to the last bit
+    earlier: tuple[float, State] | None = None  #: (value, state) of the increment before
+    #: `previous` in the same step: the quadratic predictor's memory, which a checkpoint keeps
 
     @property
     def evaluation(self) -> Any:
@@ -99,7 +101,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
               state: State | None = None, start: tuple[int, float] | None = None,
               previous: tuple[float, State] | None = None,
               solver: LinearSolver | None = None, timings: Timings | None = None,
-              deadline: float | None = None) -> State:
+              deadline: float | None = None, earlier: tuple[float, State] | None = None) -> State:
     """Run the steps of the config's test, calling every observer's on_increment(increment)
     after every converged increment. Returns the final state.
 
@@ -108,8 +110,9 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
     with that load, or that length, held; step 3 (loading.cycle): cooling back to T0 in the
     same increments.
 
-    start = (step, value) and previous resume after a converged increment: value is the load
-    factor in step 1 or the temperature in steps 2 and 3. deadline (time.monotonic() seconds):
+    start = (step, value), previous and earlier resume after a converged increment: value is the
+    load factor in step 1 or the temperature in steps 2 and 3; previous and earlier are the
+    predictor's memory (Increment.previous, Increment.earlier). deadline (time.monotonic() seconds):
     past it, the next increment attempt raises StepFailure (the converged increments stand).
     """
     cfg = model.config
@@ -118,7 +121,7 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
     timings = timings if timings is not None else Timings()
     state = state or model.initial_state()
 
-    def ramp(step: int, x0: float, targets: list[float], T_of, P_of, shift_of, previous):
+    def ramp(step: int, x0: float, targets: list[float], T_of, P_of, shift_of, previous, earlier):
         nonlocal state
         x = x0
         for target in targets:
@@ -137,17 +140,29 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                     raise StepFailure(step, f"{'load factor' if step == 1 else 'T'} = {x_new:.6g}",
                                       NewtonStatus(False, 0, message="the run's time budget is spent"))
                 if previous is not None:
-                    # linear extrapolation of the path as the first guess; where it would push
-                    # surfaces through each other, shortened to where they first touch; once they
-                    # touch (the path bends where contact points open and close), only where it
-                    # lowers the potential energy below the last state's (the problem is
-                    # conservative)
-                    def predict(fraction, x=x, previous=previous, dx=dx, shift=shift):
-                        guess = model.extrapolate(state, previous[1], fraction * dx / (x - previous[0]))
+                    # extrapolation of the path as the first guess: quadratic, through the last
+                    # three increments, in the heating and cooling while no contact point carries
+                    # force; linear otherwise (the load ramp of an isometric test passes where
+                    # the tangent is indefinite, and a quadratic guess overshot into it; once
+                    # surfaces touch the path bends where contact points open and close). Where
+                    # the guess would push surfaces through each other, it is shortened to where
+                    # they first touch; once they touch, it is taken only where it lowers the
+                    # potential energy below the last state's (the problem is conservative)
+                    touching = model.touching(state)
+                    quadratic = step > 1 and earlier is not None and not touching
+
+                    def predict(fraction, x=x, previous=previous, earlier=earlier, dx=dx, shift=shift):
+                        if quadratic:  # Newton's form of the parabola through the three values
+                            xn, x1, x0 = x + fraction * dx, previous[0], earlier[0]
+                            guess = model.extrapolate(state, previous[1], (xn - x) / (x - x1), earlier[1],
+                                                      (xn - x) * (xn - x1) / ((x - x0) * (x - x1)),
+                                                      (x - x1) / (x1 - x0))
+                        else:
+                            guess = model.extrapolate(state, previous[1], fraction * dx / (x - previous[0]))
                         return guess if shift is None else model.hold(guess, shift)
 
                     guess = predict(1.0)
-                    if not model.touching(state):
+                    if not touching:
                         if model.penetrates(guess):
                             guess = _to_first_contact(model, predict, problem.active_gap)
                         use = guess is not None
@@ -158,10 +173,10 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
                 if status is None or not status.converged:
                     new, status = newton(problem, held, opts, solver, timings, accept_stagnation=True)
                 if status.converged:
-                    previous = (x, state)
+                    earlier, previous = previous, (x, state)
                     state, x = model.commit(new), (target if abs(target - x_new) < 1e-12 * max(1, abs(target)) else x_new)
                     inc = Increment(step, x, T, P, status, state, previous,
-                                    model.pattern_keys())
+                                    model.pattern_keys(), earlier)
                     for observer in observers:
                         observer.on_increment(inc)
                     if cuts:
@@ -184,15 +199,16 @@ def run_steps(model: SolidModel, observers: Sequence[Observer] = (),
         shift_1 = shift = lambda x: None  # noqa: E731
     if step0 == 1:
         lam_targets = [t for t in schedule(0.0, 1.0, 1.0 / ld.load_increments) if t > value0 + 1e-12]
-        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load, shift_1, previous)
-        step0, value0, previous = 2, ld.T0, None
+        ramp(1, value0, lam_targets, lambda lam: ld.T0, lambda lam: lam * ld.load, shift_1, previous,
+             earlier)
+        step0, value0, previous, earlier = 2, ld.T0, None, None
     if step0 == 2:
         T_targets = [t for t in schedule(ld.T0, ld.T_end, ld.temperature_step)
                      if (t - value0) * np.sign(ld.T_end - ld.T0) > 1e-9]
-        ramp(2, value0, T_targets, lambda T: T, load, shift, previous)
-        step0, value0, previous = 3, ld.T_end, None
+        ramp(2, value0, T_targets, lambda T: T, load, shift, previous, earlier)
+        step0, value0, previous, earlier = 3, ld.T_end, None, None
     if ld.cycle:
         T_targets = [t for t in schedule(ld.T_end, ld.T0, ld.temperature_step)
                      if (t - value0) * np.sign(ld.T0 - ld.T_end) > 1e-9]
-        ramp(3, value0, T_targets, lambda T: T, load, shift, previous)
+        ramp(3, value0, T_targets, lambda T: T, load, shift, previous, earlier)
     return state

@@ -123,8 +123,6 @@ class Checkpoint:
     @classmethod
     def load(cls, path: str | Path, key: str) -> "Checkpoint":
         """Read checkpoint.npz; ResumeError if it belongs to another config or code version."""
-        from ..fem.assembly import State
-
         ck = dict(np.load(path))
         if str(ck["key"]) != key:
             raise ResumeError(f"{path} belongs to another configuration or code version; "
@@ -143,15 +141,26 @@ class Checkpoint:
         records = [{c: (int(table[c][i]) if c in ("step", "newton_iterations") else float(table[c][i]))
                     for c in table} for i in range(n)]
         L = ck["L_loaded"]
-        previous = earlier = None
-        if "prev_u" in ck:
-            previous = (float(ck["prev_value"]), State(ck["prev_u"], ck["prev_u_ref"], ck["prev_psi"]))
-        if "earlier_u" in ck:
-            earlier = (float(ck["earlier_value"]),
-                       State(ck["earlier_u"], ck["earlier_u_ref"], ck["earlier_psi"]))
         return cls(records, float(L[0]) if len(L) else None, (int(ck["step"]), float(ck["value"])),
-                   checkpoint_state(ck), previous, int(ck["n_fields"]), ck.get("pattern_keys"),
-                   earlier)
+                   checkpoint_state(ck), _read_path_point(ck, "prev"), int(ck["n_fields"]),
+                   ck.get("pattern_keys"), _read_path_point(ck, "earlier"))
+
+
+def _path_point_arrays(prefix: str, point: tuple[float, Any]) -> dict[str, np.ndarray]:
+    """A predictor's (value, state) as checkpoint arrays: PREFIX_value, _u, _u_ref and _psi."""
+    value, state = point
+    return {f"{prefix}_value": np.array(value), f"{prefix}_u": state.u,
+            f"{prefix}_u_ref": state.u_ref, f"{prefix}_psi": state.psi}
+
+
+def _read_path_point(ck, prefix: str) -> tuple[float, Any] | None:
+    """The (value, state) that _path_point_arrays wrote under prefix (None where it did not)."""
+    from ..fem.assembly import State
+
+    if f"{prefix}_u" not in ck:
+        return None
+    return (float(ck[f"{prefix}_value"]),
+            State(ck[f"{prefix}_u"], ck[f"{prefix}_u_ref"], ck[f"{prefix}_psi"]))
 
 
 def checkpoint_state(ck) -> Any:
@@ -196,12 +205,9 @@ def save_checkpoint(path: Path, key: str, records: list[dict], extra: tuple[str,
         arrays.update(pattern_keys=inc.pattern)
     if state.history is not None:  # friction anchors: resuming continues from the same ones
         arrays.update(anchor_keys=state.history.keys, anchor_xi=state.history.xi)
-    if inc.previous is not None:
-        arrays.update(prev_value=np.array(inc.previous[0]), prev_u=inc.previous[1].u,
-                      prev_u_ref=inc.previous[1].u_ref, prev_psi=inc.previous[1].psi)
-    if inc.earlier is not None:
-        arrays.update(earlier_value=np.array(inc.earlier[0]), earlier_u=inc.earlier[1].u,
-                      earlier_u_ref=inc.earlier[1].u_ref, earlier_psi=inc.earlier[1].psi)
+    for prefix, point in (("prev", inc.previous), ("earlier", inc.earlier)):
+        if point is not None:
+            arrays.update(_path_point_arrays(prefix, point))
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     write_atomic(path, buf.getvalue())

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .elements import element_type, quadrature
-from .kernel import element_forces, free_pair_positions, scatter
+from .kernel import element_forces, free_pair_positions, scatter, symmetric_values
 
 __all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State", "csr_view",
            "rotation_matrix", "rotation_vector"]
@@ -423,9 +423,11 @@ class Structure:
                          float(np.sqrt(squares / max(entries, 1))),
                          None if cr is None else np.unique(cr.point))
 
-    def symmetric_part(self, data: np.ndarray) -> np.ndarray:
-        """The values of (K + Kᵀ)/2 for a tangent's values (aligned with self.indices)."""
-        return self._symmetric_part(data, self.indices, self.indptr)
+    def symmetric_upper(self, data: np.ndarray) -> sp.csr_matrix:
+        """The upper triangle (diagonal included) of (K + Kᵀ)/2 for a tangent's values, as
+        upper_matrix gives K's own."""
+        values = self._symmetric_part(data, self.indices, self.indptr, self.upper)
+        return csr_view(self.n_dofs, values, self.upper_indices, self.upper_indptr)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The full reduced tangent as CSR (a new matrix object sharing the pattern arrays: no
@@ -450,16 +452,18 @@ def transpose_positions(indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
 
 
 class SymmetricPart:
-    """(K + Kᵀ)/2 of a tangent's values on a structure's pattern, the transpose's positions
-    (transpose_positions) computed once per pattern (recognised by its indptr object)."""
+    """The values of (K + Kᵀ)/2 at given positions of a tangent's values on a structure's
+    pattern (its upper triangle's), the transposes' positions (transpose_positions) taken once
+    per pattern (recognised by its indptr object)."""
 
     def __init__(self):
         self._positions, self._of = None, None
 
-    def __call__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+    def __call__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
+                 at: np.ndarray) -> np.ndarray:
         if self._of is not indptr:  # a new pattern
-            self._positions, self._of = transpose_positions(indices, indptr), indptr
-        return 0.5 * (data + data[self._positions])
+            self._positions, self._of = transpose_positions(indices, indptr)[at], indptr
+        return symmetric_values(data, at, self._positions)
 
 
 def csr_view(n: int, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray) -> sp.csr_matrix:

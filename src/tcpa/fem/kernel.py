@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["element_forces", "scatter", "free_pair_positions", "green_lagrange", "pk2_stress"]
+__all__ = ["element_forces", "scatter", "free_pair_positions", "green_lagrange", "pk2_stress",
+           "symmetric_values"]
 
 
 @njit(cache=True)
@@ -93,6 +94,7 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
         H = np.empty((3, 3))
         F = np.empty((3, 3))
         Fe = np.empty((3, 3))
+        Ep = np.empty((3, 3))
         S = np.empty(6)
         dE = np.empty(6)
         en = 0.0
@@ -110,14 +112,20 @@ def element_forces(u, conn, dN, wdet, C, Eth, want_tangent, fe, Ke, gradient_spl
                     F[i, j] = H[i, j] + (1.0 if i == j else 0.0)
             th = Eth[e, q]
             if gradient_split:
-                eps = np.array([[th[0], 0.5 * th[5], 0.5 * th[4]], [0.5 * th[5], th[1], 0.5 * th[3]],
-                                [0.5 * th[4], 0.5 * th[3], th[2]]])
+                # Fe = I + (H - ε), ε the tensor of the thermal strain (engineering shears
+                # halved); E_e = (Feᵀ Fe - I)/2, formed in place (no arrays per point)
+                Ep[0, 0], Ep[1, 1], Ep[2, 2] = th[0], th[1], th[2]
+                Ep[1, 2] = Ep[2, 1] = 0.5 * th[3]
+                Ep[0, 2] = Ep[2, 0] = 0.5 * th[4]
+                Ep[0, 1] = Ep[1, 0] = 0.5 * th[5]
                 for i in range(3):
                     for j in range(3):
-                        Fe[i, j] = F[i, j] - eps[i, j]
-                E0 = green_lagrange(H - eps)
-                for m in range(6):
-                    dE[m] = E0[m]
+                        Fe[i, j] = (H[i, j] - Ep[i, j]) + (1.0 if i == j else 0.0)
+                for m in range(3):
+                    dE[m] = 0.5 * (Fe[0, m] * Fe[0, m] + Fe[1, m] * Fe[1, m] + Fe[2, m] * Fe[2, m] - 1.0)
+                dE[3] = Fe[0, 1] * Fe[0, 2] + Fe[1, 1] * Fe[1, 2] + Fe[2, 1] * Fe[2, 2]
+                dE[4] = Fe[0, 0] * Fe[0, 2] + Fe[1, 0] * Fe[1, 2] + Fe[2, 0] * Fe[2, 2]
+                dE[5] = Fe[0, 0] * Fe[0, 1] + Fe[1, 0] * Fe[1, 1] + Fe[2, 0] * Fe[2, 1]
             else:
                 for m in range(3):
                     dE[m] = 0.5 * (F[0, m] * F[0, m] + F[1, m] * F[1, m] + F[2, m] * F[2, m] - 1.0) - th[m]
@@ -262,3 +270,13 @@ def scatter(conn, fe, Ke, want_tangent, dof_map, pos, T, rp, indptr, rp_row_pos,
                         base = indptr[rp + k + 1] - 6
                         for m in range(6):
                             data[base + m] += tk * T[sj, m]
+
+
+@njit(parallel=True, cache=True)
+def symmetric_values(data, at, transposed):
+    """(data[at] + data[transposed]) / 2, entry by entry: the symmetric part's values at the
+    positions `at` of a tangent's values, `transposed` the positions of their transposes."""
+    out = np.empty(len(at))
+    for i in prange(len(at)):
+        out[i] = 0.5 * (data[at[i]] + data[transposed[i]])
+    return out

@@ -105,7 +105,7 @@ class Equilibrium:
         st = self.structure
         if st.symmetric or (st.contact is not None and st.contact.friction > 0.0):
             return None
-        return st.upper_matrix(st.symmetric_part(tangent))
+        return st.symmetric_upper(tangent)
 
     def matrices(self, tangent: np.ndarray):
         st = self.structure

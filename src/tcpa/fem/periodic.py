@@ -293,9 +293,10 @@ class PeriodicStructure:
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data, self.indices, self.indptr)
 
-    def symmetric_part(self, data: np.ndarray) -> np.ndarray:
-        """The values of (K + Kᵀ)/2 for a tangent's values (aligned with self.indices)."""
-        return self._symmetric_part(data, self.indices, self.indptr)
+    def symmetric_upper(self, data: np.ndarray) -> sp.csr_matrix:
+        """The upper triangle (diagonal included) of (K + Kᵀ)/2 for a tangent's values."""
+        values = self._symmetric_part(data, self.indices, self.indptr, self._upper)
+        return csr_view(self.n_dofs, values, self._upper_indices, self._upper_indptr)
 
     def upper_matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return csr_view(self.n_dofs, data[self._upper], self._upper_indices, self._upper_indptr)

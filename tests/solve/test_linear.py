@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from tcpa.config import config_from_dict
 from tcpa.fem.assembly import State
 from tcpa.fem.model import build_model
-from tcpa.solve.linear import LinearSolveError, LinearSolver
+from tcpa.solve.linear import LinearSolveError, LinearSolver, matvec
 
 
 @pytest.fixture(scope="module")
@@ -249,3 +249,18 @@ def test_auto_precision_factorises_each_pattern_as_it_is_told(five_turn_system):
 def test_an_unknown_precision_is_refused():
     with pytest.raises(ValueError, match="precision = 'half': must be 'double', 'single' or 'auto'"):
         LinearSolver("pardiso", "half")
+
+
+def test_the_compiled_product_gives_scipys_bits(tangent):
+    # the tangent's full matrix times a vector: the same bits as SciPy's product, row by row
+    _, full, b = tangent
+    x = np.random.default_rng(3).normal(size=full.shape[0])
+    assert np.array_equal(matvec(full, x), full @ x)
+    # an unsymmetric CSR matrix with empty rows, and what is not a CSR matrix of doubles
+    m = sp.random(50, 40, density=0.1, format="csr", random_state=4)
+    m[7, :] = 0.0
+    m.eliminate_zeros()
+    v = np.random.default_rng(5).normal(size=40)
+    assert np.array_equal(matvec(m, v), m @ v)
+    assert np.array_equal(matvec(m.toarray(), v), m.toarray() @ v)
+    assert np.array_equal(matvec(m.astype(np.float32), v), m.astype(np.float32) @ v)

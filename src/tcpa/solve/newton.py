@@ -10,7 +10,7 @@ import numpy as np
 
 from ..config import Solver
 from ..fem.assembly import csr_view
-from .linear import LinearSolveError, LinearSolver
+from .linear import LinearSolveError, LinearSolver, matvec
 from .problem import Problem
 
 __all__ = ["NewtonStatus", "newton", "Timings"]
@@ -357,7 +357,7 @@ def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
     e1[0] = beta
     for j in range(m):
         Z[j] = precondition(V[j])
-        w = A @ Z[j]
+        w = matvec(A, Z[j])
         for _ in range(2):
             c = V[: j + 1] @ w
             w -= c @ V[: j + 1]

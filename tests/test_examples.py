@@ -34,10 +34,13 @@ RTOL = 1e-6
 COARSE_HOMOCHIRAL = -2.9768673357197746
 COARSE_HETEROCHIRAL = -20.4742666018069
 # the homochiral coil at 43 °C, reached in one 20 °C increment whose first tangent has negative
-# eigenvalues: its first step is taken with shifted factors (solver.indefinite_shift, 2026-12-21),
-# and Newton stops 3.9e-6 of it from the 1.46617783 of a residual of 1e-10 (1.4661778263977703
-# without the shift, 4e-9 from it by one more quadratic step)
-COARSE_PEAK = 1.466172085862294
+# eigenvalues: its first step is taken with shifted factors (solver.indefinite_shift). Where
+# Newton stops at the default tolerances depends on the factorisation's rounding: 1.4661720858624
+# at one thread, 3.9e-6 from the value below; 1.4661778350521 at two threads, whose nested
+# dissection factorises in MKL's two-level algorithm (2026-12-21), 2.6e-9 from it. So this one
+# is compared with the value of a residual of 1e-11 (1.46617783073 at one thread), at PEAK_RTOL.
+COARSE_PEAK = 1.4661778311730418
+PEAK_RTOL = 5e-6
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,
                 42.0: 0.3466744958172793}
 COARSE_MAX_DISPLACEMENT = 0.26578964564676855  # read_back's coil (the homochiral one) at 60 °C
@@ -64,7 +67,7 @@ def test_validation_curve_coarse(tmp_path):
     out = ex.main(coarse=True, out_dir=tmp_path)
     assert out["T_end"] == 60.0
     assert out["stroke_at_T_end"] == pytest.approx(COARSE_HOMOCHIRAL, rel=RTOL)
-    assert out["peak_stroke"] == pytest.approx(COARSE_PEAK, rel=RTOL)
+    assert out["peak_stroke"] == pytest.approx(COARSE_PEAK, rel=PEAK_RTOL)
     # one row per increment: 1 load increment, then 43 °C and 60 °C
     cfg = tcpa.Config.default().replace(**ex.COARSE)
     assert out["increments"] == len(out["curve"]) == expected_increments(cfg) == 3

@@ -264,3 +264,26 @@ def test_the_compiled_product_gives_scipys_bits(tangent):
     assert np.array_equal(matvec(m, v), m @ v)
     assert np.array_equal(matvec(m.toarray(), v), m.toarray() @ v)
     assert np.array_equal(matvec(m.astype(np.float32), v), m.astype(np.float32) @ v)
+
+
+def test_nested_dissection_repeats_itself_on_more_than_one_thread():
+    # the classic parallel factorisation of a nested-dissection ordering summed in a varying
+    # order (the default coil's solutions 5e-15 apart between fresh solvers), so a run at
+    # two threads did not repeat itself; MKL's improved two-level factorisation does
+    probe = LinearSolver("pardiso")
+    if probe.kind != "pardiso" or probe._pardiso.libmkl.MKL_Get_Max_Threads() < 2:
+        pytest.skip("needs PARDISO on at least two threads")
+    model = build_model(config_from_dict({"contact": {"enabled": False}}))  # the default coil
+    st = model.structure
+    C, E = model.material_arrays(23.0)
+    a = st.assemble(State(np.zeros_like(model.mesh.nodes)), C, E, model.load_vector(0.1), True)
+    upper, full = st.upper_matrix(a.tangent), st.matrix(a.tangent)
+    b = np.random.default_rng(7).normal(size=full.shape[0])
+    solutions = []
+    for _ in range(6):
+        ls = LinearSolver("pardiso", "double")
+        for _ in range(3):  # a Newton run factorises the same pattern again and again
+            ls.factorize(upper, full, ordering=2)
+        solutions.append(ls.precondition(b))
+        ls.release()
+    assert all(np.array_equal(x, solutions[0]) for x in solutions[1:])

@@ -36,9 +36,10 @@ COARSE_HETEROCHIRAL = -20.4742666018069
 # the homochiral coil at 43 °C, reached in one 20 °C increment whose first tangent has negative
 # eigenvalues: its first step is taken with shifted factors (solver.indefinite_shift). Where
 # Newton stops at the default tolerances depends on the factorisation's rounding: 1.4661720858624
-# at one thread, 3.9e-6 from the value below; 1.4661778350521 at two threads, whose nested
-# dissection factorises in MKL's two-level algorithm (2026-12-21), 2.6e-9 from it. So this one
-# is compared with the value of a residual of 1e-11 (1.46617783073 at one thread), at PEAK_RTOL.
+# with MKL's classic factorisation of its nested-dissection ordering, 3.9e-6 from the value
+# below; 1.4661778350521 (two threads) and …524 (one) with the improved two-level one used since
+# 2026-12-21, 2.6e-9 from it. So this one is compared with the value of a residual of 1e-11
+# (1.46617783073 at one thread), at PEAK_RTOL.
 COARSE_PEAK = 1.4661778311730418
 PEAK_RTOL = 5e-6
 COARSE_TWIST = {0.0: -13.006659927999184, 15.0: -8.440043756112638, 30.0: -3.31127516490129,

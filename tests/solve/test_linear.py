@@ -287,3 +287,17 @@ def test_nested_dissection_repeats_itself_on_more_than_one_thread():
         solutions.append(ls.precondition(b))
         ls.release()
     assert all(np.array_equal(x, solutions[0]) for x in solutions[1:])
+    # and an unsymmetric one (PARDISO's real unsymmetric type: CalculiX's law here, friction)
+    model = build_model(config_from_dict({"contact": {"enabled": False},
+                                          "material": {"thermal_strain": "secant",
+                                                       "thermal_measure": "gradient"}}))
+    problem = model.problem(23.0, 0.1)
+    full = model.structure.matrix(problem.evaluate(model.initial_state(), True).tangent)
+    solutions = []
+    for _ in range(5):
+        ls = LinearSolver("pardiso", "double")
+        for _ in range(3):
+            ls.factorize(None, full, ordering=2)
+        solutions.append(ls.precondition(b))
+        ls.release()
+    assert all(np.array_equal(x, solutions[0]) for x in solutions[1:])

@@ -207,13 +207,16 @@ class LinearSolver:
         ps = self._pardiso
         self._defaults(mtype)
         ps.iparm[1] = ordering
-        if ordering != 0 and mtype == -2 and not self.single and ps.libmkl.MKL_Get_Max_Threads() > 1:
-            # Nested dissection's factorisation in double on more than one thread sums in an
-            # order that varies from call to call (the same matrix's solutions 4.7e-15 apart
-            # between two solvers; a 20-annulus coil's run ended 4e-15 apart from itself), so a
-            # run would not repeat itself. MKL's improved two-level factorisation (iparm(24) =
-            # 10) gave the same bits every time, at the speed of the classic one (measured
-            # 2026-12-21). At one thread the classic one repeats itself and stays.
+        if ordering != 0 and not self.single:
+            # Nested dissection's classic factorisation in double on more than one thread sums
+            # in an order that varies from call to call (a refactorised tangent's solutions
+            # 5e-15 apart between two solvers, symmetric or unsymmetric; a 20-annulus coil's
+            # run ended 4e-15 apart from itself), so a run would not repeat itself. MKL's
+            # improved two-level factorisation (iparm(24) = 10) gave the same bits every time,
+            # at the classic one's speed (measured 2026-12-21). It is used at one thread too,
+            # so that a study's one-thread workers and a two-thread run on a small pattern
+            # (where neither parallelises) still agree to the bit, as the cluster tests ask.
+            # Minimum degree takes no two-level factorisation, and repeats itself already.
             ps.iparm[23] = 10
         err = self._call(11, data, np.zeros(len(self._ia) - 1))[1]
         if err:

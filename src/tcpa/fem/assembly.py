@@ -454,15 +454,15 @@ def transpose_positions(indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
 class SymmetricPart:
     """The values of (K + Kᵀ)/2 at given positions of a tangent's values on a structure's
     pattern (its upper triangle's), the transposes' positions (transpose_positions) taken once
-    per pattern (recognised by its indptr object)."""
+    per pattern and positions (recognised by their indptr and position array objects)."""
 
     def __init__(self):
-        self._positions, self._of = None, None
+        self._positions, self._of = None, (None, None)
 
     def __call__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
                  at: np.ndarray) -> np.ndarray:
-        if self._of is not indptr:  # a new pattern
-            self._positions, self._of = transpose_positions(indices, indptr)[at], indptr
+        if self._of[0] is not indptr or self._of[1] is not at:  # a new pattern or positions
+            self._positions, self._of = transpose_positions(indices, indptr)[at], (indptr, at)
         return symmetric_values(data, at, self._positions)
 
 

@@ -288,6 +288,20 @@ def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, kr
     solver.release()
 
 
+def test_gmres_failing_on_an_older_tangents_symmetric_part_factorises_the_new_ones_part():
+    # from far away the tangent changes much between iterations: two GMRES iterations on the
+    # first tangent's symmetric factors do not solve the next one's step, but two on that
+    # tangent's own symmetric factors do, so no unsymmetric factorisation is needed
+    p = Unsymmetric(0.05)
+    solver = Recording()
+    opts = toy_config(krylov_iterations=2, krylov_min_gflop=0.0, refactor_ratio=0.3).solver
+    new, status = newton(p, ToyState(p.t + 2.0), opts, solver, Timings())
+    assert status.converged
+    assert new.x == pytest.approx(p.t, abs=1e-9)
+    assert solver.kinds == ["symmetric", "symmetric"]
+    solver.release()
+
+
 class Saddled:
     """E(x) = ½ xᵀ A x + ¼ Σ x⁴ - bᵀ x with A = [[1, 1.5], [1.5, 1]] (eigenvalues 2.5 and -0.5,
     a positive diagonal) and b along A's unstable direction v = (1, -1)/√2: at x = 0 the tangent

@@ -66,7 +66,9 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     opts.krylov_iterations > 0, that part is factorised in its place (a symmetric factorisation,
     0.6× the unsymmetric one's time) and the step solved with the tangent itself by GMRES on its
     factors; the iterations that keep those factors solve with them alone (the ratio rule judges
-    them). Where GMRES fails on such factors, the rest of the call factorises the tangent itself.
+    them). Where GMRES fails on the factors of the same tangent's symmetric part, the rest of the
+    call factorises the tangent itself; where it fails on older factors (a new tangent tried on
+    the factors held), that tangent's own symmetric part is factorised and tried first.
     Where a factorised symmetric tangent has negative eigenvalues (a conservative problem,
     opts.indefinite_shift > 0), one step is taken with factors of K + σ diag|K| instead and the
     next iterate's tangent is factorised (_shift_indefinite).
@@ -110,8 +112,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
             if by_gmres:
                 du = _krylov_step(in_use[1], r, solver, opts, status, timings)
                 if du is None:  # GMRES did not converge: factorise the tangent in use after all
+                    # (where those were the factors of an older tangent's symmetric part, the
+                    # new tangent's own symmetric part is factorised next, not the tangent itself:
+                    # only GMRES failing on the factors of the same tangent's part sets exact)
                     by_gmres, factorise = False, True
-                    exact = exact or approx
             if factorise:
                 # an unsymmetric tangent whose symmetric part is close to it: factorise that part
                 # (symmetric, cheaper) and solve with the tangent itself by GMRES on its factors

@@ -131,3 +131,20 @@ def test_a_pattern_grown_by_contact_pairs_asks_for_nested_dissection_single_fact
     assert st.contact_coupled and p.ordering == 2 and p.factor_precision == "single"
     # the tangent's values still fit the grown pattern's positions
     assert p.evaluate(m.initial_state(), True).tangent.shape == (len(st.indices),)
+
+
+@pytest.mark.parametrize("law, friction, part, precision", [
+    ("gradient", 0.0, True, "single"),  # CalculiX's law: its symmetric part, only a preconditioner
+    ("gradient", 0.3, False, "double"),  # friction's skew part is not small: the tangent itself
+    ("linear", 0.0, False, "double"),  # symmetric: the free coil's factors solve alone
+])
+def test_the_symmetric_part_of_calculixs_tangent_is_factorised_in_single_precision(law, friction,
+                                                                                     part, precision):
+    doc = {**COARSE_COIL, "material": {**COARSE_COIL.get("material", {}), "thermal_measure": law},
+           "contact": {**COARSE_COIL.get("contact", {}), "friction": friction}}
+    m = build_model(config_from_dict(doc))
+    p = m.problem(80.0, 0.0)
+    assert not m.structure.contact_coupled
+    assert p.factor_precision == precision
+    tangent = p.evaluate(m.initial_state(), True).tangent
+    assert (p.symmetric_part(tangent) is not None) == part

@@ -271,11 +271,18 @@ class Recording(LinearSolver):
         self.kinds.append("symmetric" if upper is not None else "unsymmetric")
         super().factorize(upper, full, ordering, precision)
 
+    def solve(self, b, refine=2):
+        self.kinds.append("solve alone")
+        return super().solve(b, refine)
+
 
 @pytest.mark.parametrize("skew, krylov, kinds", [
-    (0.05, 15, {"symmetric"}),  # nearly symmetric: its symmetric part's factors do
-    (5.0, 2, {"symmetric", "unsymmetric"}),  # GMRES fails on them: the tangent's own after all
-    (0.05, 0, {"unsymmetric"}),  # no GMRES to correct them: never
+    # nearly symmetric: its symmetric part's factors do, and only ever inside GMRES (solved with
+    # alone they leave the skew part out)
+    (0.05, 15, {"symmetric"}),
+    # GMRES fails on them: the tangent's own after all, whose factors then solve alone
+    (5.0, 2, {"symmetric", "unsymmetric", "solve alone"}),
+    (0.05, 0, {"unsymmetric", "solve alone"}),  # no GMRES to correct them: never
 ])
 def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, krylov, kinds):
     p = Unsymmetric(skew)
@@ -298,7 +305,7 @@ def test_gmres_failing_on_an_older_tangents_symmetric_part_factorises_the_new_on
     new, status = newton(p, ToyState(p.t + 2.0), opts, solver, Timings())
     assert status.converged
     assert new.x == pytest.approx(p.t, abs=1e-9)
-    assert solver.kinds == ["symmetric", "symmetric"]
+    assert len(solver.kinds) >= 2 and set(solver.kinds) == {"symmetric"}
     solver.release()
 
 

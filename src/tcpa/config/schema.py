@@ -299,7 +299,8 @@ class Solver(_Section):
                             ("choice", ["pardiso", "mumps", "superlu"]))
     factor_precision: str = _f("auto", "'auto', 'double' or 'single': the precision of PARDISO's factors "
                                "of a symmetric tangent and of their solves; 'auto': single once "
-                               "contact couples the turns' pattern, double before (unsymmetric "
+                               "contact couples the turns' pattern, double before, and single for "
+                               "the symmetric part of CalculiX's thermal law's tangent (unsymmetric "
                                "tangents, MUMPS and SuperLU: double). Residuals, tangents, GMRES and "
                                "the tolerances are double either way. Single factors cost about 0.6× "
                                "the time and half the memory, but solve a free coil's steps only to "

@@ -87,10 +87,22 @@ class Equilibrium:
         modes are stiffened, and single factors took about as many factorisations as double ones
         (21 against 19 there from the closing on; 37 against 38 on the parametric coil) at 0.6×
         a factorisation's time (docs/model.md "Solution procedure").
+        Single too where Newton factorises the tangent's symmetric part (CalculiX's thermal law,
+        `symmetric_part`): those factors only precondition GMRES on the tangent itself, which
+        corrects their rounding as it corrects their missing skew part (on the CalculiX bench
+        81 Newton iterations and 377 GMRES iterations against 98 and 196, but factorisations at
+        half the time: 43.0 s against 57.6 s at one thread, 2026-12-22).
         Decided by the pattern alone, like the ordering. A structure that does not tell whether
         contact has grown its pattern (the helical-periodic cell's: a 487-DOF pattern) gets
         double, and the solver's own choice of ordering."""
-        return "single" if self._contact_coupled else "double"
+        return "single" if self._contact_coupled or self._part_factorised else "double"
+
+    @property
+    def _part_factorised(self) -> bool:
+        """Whether Newton factorises the tangent's symmetric part in its place (`symmetric_part`):
+        an unsymmetric tangent, but not friction's."""
+        st = self.structure
+        return not st.symmetric and not (st.contact is not None and st.contact.friction > 0.0)
 
     @property
     def _contact_coupled(self) -> bool:
@@ -102,10 +114,7 @@ class Equilibrium:
         unsymmetric only by CalculiX's thermal kinematics (thermal_measure = 'gradient': its
         skew part is small), else None. Newton factorises it in place of the tangent and solves
         with the tangent itself by GMRES on those factors (tcpa.solve.newton)."""
-        st = self.structure
-        if st.symmetric or (st.contact is not None and st.contact.friction > 0.0):
-            return None
-        return st.symmetric_upper(tangent)
+        return self.structure.symmetric_upper(tangent) if self._part_factorised else None
 
     def matrices(self, tangent: np.ndarray):
         st = self.structure

@@ -65,8 +65,8 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     (problem.symmetric_part: CalculiX's thermal law, whose skew part is small) and
     opts.krylov_iterations > 0, that part is factorised in its place (a symmetric factorisation,
     0.6× the unsymmetric one's time) and the step solved with the tangent itself by GMRES on its
-    factors; the iterations that keep those factors solve with them alone (the ratio rule judges
-    them). Where GMRES fails on the factors of the same tangent's symmetric part, the rest of the
+    factors; so is every later iteration's step, each with its own tangent (the factors are never
+    used alone, and may be single precision: problem.factor_precision). Where GMRES fails on the factors of the same tangent's symmetric part, the rest of the
     call factorises the tangent itself; where it fails on older factors (a new tangent tried on
     the factors held), that tangent's own symmetric part is factorised and tried first.
     Where a factorised symmetric tangent has negative eigenvalues (a conservative problem,
@@ -186,6 +186,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         # contact since, and the iterations then wander)
         keep = (opts.refactor_ratio > 0 and rn_t <= opts.refactor_ratio * rn and step == 1.0
                 and not shifted
+                # factors of the symmetric part alone solve with the skew part left out (the
+                # residual fell by 0.9 in such steps on the CalculiX bench): each iteration's own
+                # tangent is solved with by GMRES on them instead
+                and not (approx and not by_gmres)
                 and (not ev_t.gap < problem.active_gap or _same(ev_t.active, tangent_active)))
         data = None
         if not converged and not keep:

@@ -3,12 +3,17 @@
 is executed with nbclient.
 
 The golden numbers were recorded from one run of each example (printed by `main(coarse=True)`,
-see the values below). They are asserted to a relative 1e-6: the Newton iteration converges the
-residual to 1e-8 of its first value, so a rerun on another machine or BLAS moves them by far
-less than 1e-6, while any change of physics (material, kinematics, mesh, loading, contact)
-moves them by much more. A change of a golden number is therefore a decision to record here,
-not noise. The coarse settings (half a turn, heated to 60 °C in 20 °C steps) are a test of the
-code, not of the physics; the paper's behaviour is asserted in test_coil.py.
+see the values below). They are asserted to a relative 1e-6, while any change of physics
+(material, kinematics, mesh, loading, contact) moves them by much more. Newton stops at a
+residual of 1e-6 of the increment's first and a correction of 1e-5 mm; where within that
+tolerance it stops depends on the solver's path (the factorisation's rounding, GMRES's
+tolerance), and the goldens below lie 1e-10–1.3e-6 from the values of a residual of 1e-11 (the
+twist sweep's within 1e-9 of them, measured 2026-12-22). A change of the solver's path can move
+them by that much, or more where it leaves Newton less converged within the same tolerance (the
+peak, which lands farther, is compared with its tight value at PEAK_RTOL). A change of a golden
+number is therefore a decision to record here, not noise. The coarse settings (half a turn,
+heated to 60 °C in 20 °C steps) are a test of the code, not of the physics; the paper's
+behaviour is asserted in test_coil.py.
 """
 
 from __future__ import annotations

@@ -94,7 +94,7 @@ class Equilibrium:
         half the time: 43.0 s against 57.6 s at one thread, 2026-12-22).
         Decided by the pattern alone, like the ordering. A structure that does not tell whether
         contact has grown its pattern (the helical-periodic cell's: a 487-DOF pattern) gets
-        double, and the solver's own choice of ordering."""
+        double (single with CalculiX's law, as above), and the solver's own choice of ordering."""
         return "single" if self._contact_coupled or self._part_factorised else "double"
 
     @property

@@ -365,3 +365,46 @@ def test_an_indefinite_tangent_is_shifted_and_newton_finds_the_minimum_not_the_s
     else:  # the indefinite tangent's step goes uphill to the saddle
         assert status.shifts == 0
         assert lowest < 0.0
+
+
+class Counting(ToyProblem):
+    """The toy problem, counting the evaluations that assemble a tangent."""
+
+    def __init__(self, target):
+        super().__init__(target)
+        self.tangents = 0
+
+    def evaluate(self, state, want_tangent):
+        self.tangents += want_tangent
+        return super().evaluate(state, want_tangent)
+
+
+def test_residual_differences_give_the_tangents_products():
+    from tcpa.solve.newton import ResidualDifferences
+
+    p = ToyProblem(np.array([1.0, -2.0, 0.5]))
+    state = ToyState(np.array([1.7, -1.2, 0.1]))
+    K = p.matrices(p.evaluate(state, True).tangent)[1]
+    op = ResidualDifferences(p, state, p.evaluate(state, False).residual)
+    rng = np.random.default_rng(3)
+    for v in (rng.normal(size=3), 1e-6 * rng.normal(size=3), 1e4 * rng.normal(size=3)):
+        assert op.apply(v) == pytest.approx(K @ v, rel=1e-6, abs=1e-7 * np.abs(K @ v).max())
+    assert np.array_equal(op.apply(np.zeros(3)), np.zeros(3))
+
+
+def test_new_tangents_solved_by_gmres_are_not_assembled_where_no_contact_is_near():
+    # full Newton with GMRES on the first factors: each later tangent is known to GMRES by
+    # differences of the residual, and assembled only for the one factorisation; the same root
+    target, x0 = np.array([1.0, -2.0]), [2.0, -1.2]
+    p = Counting(target)
+    new, st = _newton(p, x0, line_search=True, krylov_min_gflop=0.0)
+    assert st.converged and new.x == pytest.approx(target, abs=1e-10)
+    assert st.iterations > 2 and st.factorizations == 1 and st.krylov_iterations > 0
+    assert p.tangents == st.factorizations
+    # near a contact face (a finite gap) every new tangent is assembled
+    near = Counting(target)
+    orig = near.evaluate
+    near.evaluate = lambda s, w: ToyEvaluation(*[getattr(orig(s, w), k) for k in
+                                                 ("residual", "tangent", "energy")], gap=1.0)
+    _, st2 = _newton(near, x0, line_search=True, krylov_min_gflop=0.0)
+    assert st2.converged and near.tangents > st2.factorizations

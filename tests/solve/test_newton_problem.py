@@ -276,36 +276,27 @@ class Recording(LinearSolver):
         return super().solve(b, refine)
 
 
-@pytest.mark.parametrize("skew, krylov, kinds", [
+@pytest.mark.parametrize("skew, krylov, start, kinds, least", [
     # nearly symmetric: its symmetric part's factors do, and only ever inside GMRES (solved with
     # alone they leave the skew part out)
-    (0.05, 15, {"symmetric"}),
+    (0.05, 15, 0.5, {"symmetric"}, 1),
     # GMRES fails on them: the tangent's own after all, whose factors then solve alone
-    (5.0, 2, {"symmetric", "unsymmetric", "solve alone"}),
-    (0.05, 0, {"unsymmetric", "solve alone"}),  # no GMRES to correct them: never
+    (5.0, 2, 0.5, {"symmetric", "unsymmetric", "solve alone"}, 1),
+    (0.05, 0, 0.5, {"unsymmetric", "solve alone"}, 1),  # no GMRES to correct them: never
+    # from far away the tangent changes much between iterations: two GMRES iterations on the
+    # first tangent's symmetric factors do not solve the next one's step, but two on that
+    # tangent's own symmetric factors do, so it is factorised and no unsymmetric one is needed
+    (0.05, 2, 2.0, {"symmetric"}, 2),
 ])
-def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, krylov, kinds):
+def test_a_nearly_symmetric_tangent_is_factorised_by_its_symmetric_part(skew, krylov, start, kinds,
+                                                                        least):
     p = Unsymmetric(skew)
     solver = Recording()
     opts = toy_config(krylov_iterations=krylov, krylov_min_gflop=0.0, refactor_ratio=0.3).solver
-    new, status = newton(p, ToyState(p.t + 0.5), opts, solver, Timings())
+    new, status = newton(p, ToyState(p.t + start), opts, solver, Timings())
     assert status.converged
     assert new.x == pytest.approx(p.t, abs=1e-9)
-    assert set(solver.kinds) == kinds
-    solver.release()
-
-
-def test_gmres_failing_on_an_older_tangents_symmetric_part_factorises_the_new_ones_part():
-    # from far away the tangent changes much between iterations: two GMRES iterations on the
-    # first tangent's symmetric factors do not solve the next one's step, but two on that
-    # tangent's own symmetric factors do, so no unsymmetric factorisation is needed
-    p = Unsymmetric(0.05)
-    solver = Recording()
-    opts = toy_config(krylov_iterations=2, krylov_min_gflop=0.0, refactor_ratio=0.3).solver
-    new, status = newton(p, ToyState(p.t + 2.0), opts, solver, Timings())
-    assert status.converged
-    assert new.x == pytest.approx(p.t, abs=1e-9)
-    assert len(solver.kinds) >= 2 and set(solver.kinds) == {"symmetric"}
+    assert set(solver.kinds) == kinds and len(solver.kinds) >= least
     solver.release()
 
 

@@ -66,9 +66,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     opts.krylov_iterations > 0, that part is factorised in its place (a symmetric factorisation,
     0.6× the unsymmetric one's time) and the step solved with the tangent itself by GMRES on its
     factors; so is every later iteration's step, each with its own tangent (the factors are never
-    used alone, and may be single precision: problem.factor_precision). Where GMRES fails on the factors of the same tangent's symmetric part, the rest of the
-    call factorises the tangent itself; where it fails on older factors (a new tangent tried on
-    the factors held), that tangent's own symmetric part is factorised and tried first.
+    used alone, and may be single precision: problem.factor_precision). Where GMRES fails on the
+    factors of the same tangent's symmetric part, the rest of the call factorises the tangent
+    itself; where it fails on older factors (a new tangent tried on the factors held), that
+    tangent's own symmetric part is factorised and tried first.
     Where a factorised symmetric tangent has negative eigenvalues (a conservative problem,
     opts.indefinite_shift > 0), one step is taken with factors of K + σ diag|K| instead and the
     next iterate's tangent is factorised (_shift_indefinite).

@@ -93,6 +93,9 @@ def test_transpose_positions_give_the_transposes_values():
     B = sp.csr_matrix(np.triu(np.ones((4, 4))))  # not structurally symmetric
     with pytest.raises(ValueError, match="not structurally symmetric"):
         transpose_positions(B.indices, B.indptr)
+    C = sp.csr_matrix(np.array([[1.0, 1, 0], [1, 1, 1], [0, 0, 1]]))  # (1, 2) has no transpose
+    with pytest.raises(ValueError, match="not structurally symmetric"):
+        transpose_positions(C.indices, C.indptr)
 
 
 def test_the_symmetric_part_of_calculix_law_tangent(helix_mesh):

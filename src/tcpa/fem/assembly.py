@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .elements import element_type, quadrature
-from .kernel import element_forces, free_pair_positions, scatter, symmetric_values
+from .kernel import element_forces, free_pair_positions, scatter, symmetric_values, transposed_positions
 
 __all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State", "csr_view",
            "rotation_matrix", "rotation_vector"]
@@ -442,13 +442,10 @@ class Structure:
 def transpose_positions(indices: np.ndarray, indptr: np.ndarray) -> np.ndarray:
     """For a structurally symmetric CSR pattern with sorted rows, the position of entry (j, i)
     for each entry (i, j): data[transpose_positions(...)] are the transpose's values."""
-    n = len(indptr) - 1
-    m = sp.csr_matrix((np.arange(len(indices), dtype=np.float64), indices, indptr), shape=(n, n))
-    t = m.T.tocsr()
-    t.sort_indices()
-    if not (np.array_equal(t.indptr, indptr) and np.array_equal(t.indices, indices)):
+    t, ok = transposed_positions(np.asarray(indices, dtype=np.int64), np.asarray(indptr, dtype=np.int64))
+    if not ok:
         raise ValueError("the sparse pattern is not structurally symmetric")
-    return t.data.astype(np.int64)
+    return t
 
 
 class SymmetricPart:

@@ -272,6 +272,28 @@ def scatter(conn, fe, Ke, want_tangent, dof_map, pos, T, rp, indptr, rp_row_pos,
                             data[base + m] += tk * T[sj, m]
 
 
+@njit(cache=True)
+def transposed_positions(indices, indptr):
+    """(t, ok): t[p] the position of entry (j, i) for each entry p = (i, j) of a CSR pattern with
+    sorted rows; ok whether the pattern is structurally symmetric. One pass over the rows in
+    order: the k-th row to hold column j is, by symmetry and sorted rows, row j's k-th column."""
+    n = len(indptr) - 1
+    nxt = indptr[:-1].copy()
+    t = np.empty(len(indices), dtype=np.int64)
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            q = nxt[j]
+            if q >= indptr[j + 1] or indices[q] != i:
+                return t, False
+            t[p] = q
+            nxt[j] = q + 1
+    for j in range(n):  # every entry of every row was some entry's transpose
+        if nxt[j] != indptr[j + 1]:
+            return t, False
+    return t, True
+
+
 @njit(parallel=True, cache=True)
 def symmetric_values(data, at, transposed):
     """(data[at] + data[transposed]) / 2, entry by entry: the symmetric part's values at the

@@ -117,6 +117,11 @@ class LinearSolver:
                 mkl_rt = _mkl_rt()
                 if "PYPARDISO_MKL_RT" not in os.environ and mkl_rt is not None:
                     os.environ["PYPARDISO_MKL_RT"] = mkl_rt
+                # MKL's OpenMP threads spin 200 ms after each call (KMP_BLOCKTIME) on the cores
+                # that numba's own threads need for the residual and tangent next: on 2 cores
+                # the CalculiX bench's tcpa side took 26.2–26.8 s with 0 against 28.7–29.1 s
+                # (measured 2026-12-25, the same bits). Read when MKL's OpenMP starts.
+                os.environ.setdefault("KMP_BLOCKTIME", "0")
                 from pypardiso import PyPardisoSolver
 
                 self._pardiso = PyPardisoSolver(mtype=-2)

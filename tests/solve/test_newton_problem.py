@@ -356,3 +356,70 @@ def test_an_indefinite_tangent_is_shifted_and_newton_finds_the_minimum_not_the_s
     else:  # the indefinite tangent's step goes uphill to the saddle
         assert status.shifts == 0
         assert lowest < 0.0
+
+
+class Counting(Unsymmetric):
+    """The unsymmetric problem, counting the evaluations that assemble a tangent; gap: the
+    distance to a contact face its evaluations report."""
+
+    def __init__(self, skew: float, gap: float = np.inf):
+        super().__init__(skew)
+        self.tangents, self.gap = 0, gap
+
+    def evaluate(self, state, want_tangent):
+        self.tangents += want_tangent
+        ev = super().evaluate(state, want_tangent)
+        return ToyEvaluation(ev.residual, ev.tangent, ev.energy, gap=self.gap)
+
+
+def test_residual_differences_give_the_tangents_products():
+    from tcpa.solve.newton import ResidualDifferences
+
+    p = ToyProblem(np.array([1.0, -2.0, 0.5]))
+    state = ToyState(np.array([1.7, -1.2, 0.1]))
+    K = p.matrices(p.evaluate(state, True).tangent)[1]
+    op = ResidualDifferences(p, state, p.evaluate(state, False).residual)
+    rng = np.random.default_rng(3)
+    for v in (rng.normal(size=3), 1e-6 * rng.normal(size=3), 1e4 * rng.normal(size=3)):
+        assert op.apply(v) == pytest.approx(K @ v, rel=1e-6, abs=1e-7 * np.abs(K @ v).max())
+    assert np.array_equal(op.apply(np.zeros(3)), np.zeros(3))
+
+
+def test_new_tangents_on_a_symmetric_parts_factors_are_not_assembled_where_no_contact_is_near():
+    # the nearly symmetric problem from far away: each later tangent goes to GMRES on the first
+    # tangent's symmetric part's factors, known by differences of the residual, and is assembled
+    # only to be factorised; the same root as with assembled tangents
+    opts = toy_config(krylov_iterations=15, krylov_min_gflop=0.0, refactor_ratio=0.3).solver
+    runs = {}
+    for gap in (np.inf, 1.0):  # near a contact face (a finite gap) every new tangent is assembled
+        p = Counting(0.05, gap)
+        solver = LinearSolver("pardiso")
+        new, st = newton(p, ToyState(p.t + 0.5), opts, solver, Timings())
+        solver.release()
+        assert st.converged and new.x == pytest.approx(p.t, abs=1e-9)
+        runs[gap] = (p.tangents, st)
+    (far, st_far), (near, st_near) = runs[np.inf], runs[1.0]
+    assert st_far.iterations > 2 and st_far.krylov_iterations > 0
+    assert far == st_far.factorizations < near
+
+
+def test_a_symmetric_tangent_is_always_assembled_for_gmres():
+    # tcpa's own law: GMRES on older factors multiplies by the assembled tangent, so that the
+    # products carry no rounding divided by a difference step
+    target, x0 = np.array([1.0, -2.0]), [2.0, -1.2]
+    p = CountingSymmetric(target)
+    new, st = _newton(p, x0, line_search=True, krylov_min_gflop=0.0)
+    assert st.converged and new.x == pytest.approx(target, abs=1e-10)
+    assert st.factorizations == 1 and st.krylov_iterations > 0 and p.tangents > st.factorizations
+
+
+class CountingSymmetric(ToyProblem):
+    """The toy problem, counting the evaluations that assemble a tangent."""
+
+    def __init__(self, target):
+        super().__init__(target)
+        self.tangents = 0
+
+    def evaluate(self, state, want_tangent):
+        self.tangents += want_tangent
+        return super().evaluate(state, want_tangent)

@@ -69,7 +69,10 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
     used alone, and may be single precision: problem.factor_precision). Where GMRES fails on the
     factors of the same tangent's symmetric part, the rest of the call factorises the tangent
     itself; where it fails on older factors (a new tangent tried on the factors held), that
-    tangent's own symmetric part is factorised and tried first.
+    tangent's own symmetric part is factorised and tried first. While the factors held are of a
+    symmetric part and no contact face is near, a new tangent that goes to GMRES is not assembled:
+    GMRES takes its products as differences of the residual (ResidualDifferences), and it is
+    assembled only where it is to be factorised after all.
     Where a factorised symmetric tangent has negative eigenvalues (a conservative problem,
     opts.indefinite_shift > 0), one step is taken with factors of K + σ diag|K| instead and the
     next iterate's tangent is factorised (_shift_indefinite).
@@ -105,13 +108,23 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
         f0, s0 = solver.timings["factorize"], solver.timings["solve"]
         try:
             factorise = False
-            if data is not None:  # a new tangent: GMRES on this call's factors, or factorised
+            if isinstance(data, ResidualDifferences):  # a new tangent known by its products
+                in_use, by_gmres, tangent_data = (None, data), True, None
+            elif data is not None:  # a new tangent: GMRES on this call's factors, or factorised
                 # (always after a shifted step: its factors are checked for negative eigenvalues)
                 in_use, by_gmres, tangent_data = problem.matrices(data), krylov and not shifted, data
                 factorise = not by_gmres
             du = None
             if by_gmres:
                 du = _krylov_step(in_use[1], r, solver, opts, status, timings)
+                if du is None and isinstance(in_use[1], ResidualDifferences):
+                    # to be factorised: assembled at the state it stands for after all
+                    ta = time.perf_counter()
+                    ev_c = problem.evaluate(in_use[1].state, True)
+                    timings.assembly += time.perf_counter() - ta
+                    tangent_data = ev_c.tangent
+                    in_use = problem.matrices(tangent_data)
+                    tangent_active = ev_c.active
                 if du is None:  # GMRES did not converge: factorise the tangent in use after all
                     # (where those were the factors of an older tangent's symmetric part, the
                     # new tangent's own symmetric part is factorised next, not the tangent itself:
@@ -194,8 +207,18 @@ def newton(problem: Problem, state, opts: Solver, solver: LinearSolver,
                 and (not ev_t.gap < problem.active_gap or _same(ev_t.active, tangent_active)))
         data = None
         if not converged and not keep:
-            ev_t = problem.evaluate(trial, True)
-            r_t, data, energy_t = ev_t.residual, ev_t.tangent, ev_t.energy
+            if approx and krylov and not np.isfinite(ev_t.gap):
+                # the new tangent goes to GMRES on a symmetric part's factors: its products as
+                # differences of the residual, where no contact face is near (a smooth
+                # residual), instead of an assembly of the tangent (9x a residual's time on the
+                # CalculiX bench's mesh). Only there: a difference divides the residual's
+                # rounding by h ~ 1e-8, so the last bits in which PARDISO's factors differ
+                # between thread counts would reach a run's printed digits; with a symmetric
+                # tangent a study's one-thread workers equal a two-thread run to those digits.
+                data = ResidualDifferences(problem, trial, r_t)
+            else:
+                ev_t = problem.evaluate(trial, True)
+                r_t, data, energy_t = ev_t.residual, ev_t.tangent, ev_t.energy
             tangent_active = ev_t.active
         timings.assembly += time.perf_counter() - t0
         current, r, rn, energy = trial, r_t, rn_t, energy_t
@@ -257,6 +280,30 @@ def _shifted(m, at: np.ndarray, sigma: float):
     data = m.data.copy()
     data[at] += sigma * np.abs(m.data[at])
     return csr_view(m.shape[0], data, m.indices, m.indptr)
+
+
+class ResidualDifferences:
+    """The tangent at a state known by its products only: K v ≈ (r(x + h v) − r(x)) / h, forward
+    differences of the residual along v (x + h v: problem.update's step), h v at most
+    √ε_mach (1 + the state's largest displacement, mm) in any unknown. Relative error about 1e-8,
+    far below GMRES's tolerance; one residual evaluation per product, where assembling the
+    tangent costs several (newton uses it with a symmetric part's factors, no contact face near)."""
+
+    def __init__(self, problem: Problem, state, residual: np.ndarray):
+        self.problem, self.state, self.residual = problem, state, residual
+        u = getattr(state, "u", None)
+        self._scale = 1.0 + (float(np.abs(u).max()) if u is not None and np.size(u) else 0.0)
+
+    def apply(self, v: np.ndarray) -> np.ndarray:
+        vn = float(np.abs(v).max())
+        if vn == 0.0:
+            return np.zeros_like(v)
+        h = _SQRT_EPS * self._scale / vn
+        ev = self.problem.evaluate(self.problem.update(self.state, v, h), False)
+        return (ev.residual - self.residual) / h
+
+
+_SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 
 
 def _krylov_step(A, r: np.ndarray, solver: LinearSolver, opts: Solver, status: NewtonStatus,
@@ -366,7 +413,7 @@ def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
     e1[0] = beta
     for j in range(m):
         Z[j] = precondition(V[j])
-        w = matvec(A, Z[j])
+        w = A.apply(Z[j]) if isinstance(A, ResidualDifferences) else matvec(A, Z[j])
         for _ in range(2):
             c = V[: j + 1] @ w
             w -= c @ V[: j + 1]

@@ -24,23 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["element_forces", "scatter", "free_pair_positions", "green_lagrange", "pk2_stress",
-           "symmetric_values"]
-
-
-@njit(cache=True)
-def green_lagrange(H):
-    """Voigt Green–Lagrange strain (engineering shears) from the displacement gradient H (3x3)."""
-    F = np.eye(3) + H
-    Cg = F.T @ F
-    return np.array([0.5 * (Cg[0, 0] - 1.0), 0.5 * (Cg[1, 1] - 1.0), 0.5 * (Cg[2, 2] - 1.0),
-                     Cg[1, 2], Cg[0, 2], Cg[0, 1]])
-
-
-@njit(cache=True)
-def pk2_stress(H, C, Eth):
-    """Second Piola–Kirchhoff stress (Voigt, MPa) for displacement gradient H."""
-    return C @ (green_lagrange(H) - Eth)
+__all__ = ["element_forces", "scatter", "free_pair_positions", "symmetric_values",
+           "transposed_positions"]
 
 
 @njit(cache=True)

@@ -358,18 +358,31 @@ def test_an_indefinite_tangent_is_shifted_and_newton_finds_the_minimum_not_the_s
         assert lowest < 0.0
 
 
-class Counting(Unsymmetric):
-    """The unsymmetric problem, counting the evaluations that assemble a tangent; gap: the
-    distance to a contact face its evaluations report."""
+class CountsTangents:
+    """Before a toy problem in the bases: counts the evaluations that assemble a tangent."""
 
-    def __init__(self, skew: float, gap: float = np.inf):
-        super().__init__(skew)
-        self.tangents, self.gap = 0, gap
+    tangents = 0
 
     def evaluate(self, state, want_tangent):
         self.tangents += want_tangent
+        return super().evaluate(state, want_tangent)
+
+
+class Counting(CountsTangents, Unsymmetric):
+    """The unsymmetric problem, counting tangents; gap: the distance to a contact face its
+    evaluations report."""
+
+    def __init__(self, skew: float, gap: float = np.inf):
+        super().__init__(skew)
+        self.gap = gap
+
+    def evaluate(self, state, want_tangent):
         ev = super().evaluate(state, want_tangent)
         return ToyEvaluation(ev.residual, ev.tangent, ev.energy, gap=self.gap)
+
+
+class CountingSymmetric(CountsTangents, ToyProblem):
+    """The toy problem, counting tangents."""
 
 
 def test_residual_differences_give_the_tangents_products():
@@ -412,14 +425,3 @@ def test_a_symmetric_tangent_is_always_assembled_for_gmres():
     assert st.converged and new.x == pytest.approx(target, abs=1e-10)
     assert st.factorizations == 1 and st.krylov_iterations > 0 and p.tangents > st.factorizations
 
-
-class CountingSymmetric(ToyProblem):
-    """The toy problem, counting the evaluations that assemble a tangent."""
-
-    def __init__(self, target):
-        super().__init__(target)
-        self.tangents = 0
-
-    def evaluate(self, state, want_tangent):
-        self.tangents += want_tangent
-        return super().evaluate(state, want_tangent)

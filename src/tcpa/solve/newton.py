@@ -302,6 +302,8 @@ class ResidualDifferences:
         ev = self.problem.evaluate(self.problem.update(self.state, v, h), False)
         return (ev.residual - self.residual) / h
 
+    __matmul__ = apply  #: so that matvec (GMRES's product) takes it as it takes a matrix
+
 
 _SQRT_EPS = float(np.sqrt(np.finfo(float).eps))
 
@@ -413,7 +415,7 @@ def _gmres(A, b: np.ndarray, precondition, rtol: float, max_iterations: int):
     e1[0] = beta
     for j in range(m):
         Z[j] = precondition(V[j])
-        w = A.apply(Z[j]) if isinstance(A, ResidualDifferences) else matvec(A, Z[j])
+        w = matvec(A, Z[j])
         for _ in range(2):
             c = V[: j + 1] @ w
             w -= c @ V[: j + 1]

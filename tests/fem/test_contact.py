@@ -294,3 +294,39 @@ def test_an_end_cap_pressed_into_a_fiber_is_pushed_back_and_its_tangent_is_consi
     plain = Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-4).evaluate(nodes, False)
     on_a = surf.faces[c.pt_face[:n_surface], 0] < n1
     assert np.nanmin(np.where(on_a, plain.gap, np.inf)) > 0
+
+
+def _same_result(a, b):
+    for name in ("sf", "mf", "fe", "Ke", "gap", "near_pairs", "pass_p", "point", "anchor", "slip",
+                 "pass_t"):
+        u, v = getattr(a, name), getattr(b, name)
+        assert (u is None) == (v is None), name
+        if u is not None:
+            assert u.shape == v.shape and np.array_equal(u, v), name
+    assert a.energy == b.energy
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.3])
+def test_an_evaluation_at_the_last_positions_equals_a_fresh_one(friction):
+    # the search and projection of the last positions are reused at the same positions (Newton's
+    # tangent at the trial it has just evaluated): every array as a fresh contact computes it,
+    # with and without the tangent, and after another state in between
+    nodes, surf = two_fibers(0.985, around=8, layers=1)
+    rng = np.random.default_rng(7)
+    x1 = nodes + 2e-3 * rng.normal(size=nodes.shape)
+    x2 = x1.copy()
+    x2[len(x2) // 2:, 1] += 0.05
+
+    def fresh():
+        return Contact(surf, 1e4, exclusion=1e9, search=0.1, smoothing=1e-3, friction=friction)
+
+    c = fresh()
+    first = c.evaluate(x1, False)
+    assert len(first.sf) > 0
+    _same_result(c.evaluate(x1, True), fresh().evaluate(x1, True))
+    moved = c.evaluate(x2, True)
+    _same_result(moved, fresh().evaluate(x2, True))
+    _same_result(c.evaluate(x1, False), first)
+    _same_result(c.evaluate(x1.copy(), True), fresh().evaluate(x1, True))
+    with pytest.raises(ValueError):  # what the results share with the store cannot be changed
+        moved.gap[0] = 0.0

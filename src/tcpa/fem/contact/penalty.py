@@ -114,6 +114,10 @@ class Contact:
         # the candidates are searched afresh only once the faces have moved by a sixth of the
         # search distance (CandidateList; the same candidates as a search at every evaluation)
         self._candidates = CandidateList(s, self.caps, exclusion, search, skin=search)
+        # the last evaluation's positions and what its search and projection found there: an
+        # evaluation at the same positions (Newton's tangent at the trial state it has just
+        # evaluated, a converged state's measures) computes only the pair forces anew
+        self._projected: tuple | None = None
         self.seconds = 0.0  #: s, wall time spent in evaluate (searches, projections, pair forces)
 
     def slave_points(self, x: np.ndarray) -> np.ndarray:
@@ -133,15 +137,43 @@ class Contact:
         finally:
             self.seconds += time.perf_counter() - t0
 
+    def _project(self, x: np.ndarray):
+        """(cand_pt, cand_face, g, ξ*, η*, use, gap, β) at nodal positions x (n, 3) mm: the search's
+        candidates, their projections and the pairs that carry each slave point (use, with each
+        point's gap and the blend width); only the candidates where none is near. Those of the
+        last call when x is the same to the bit (the same arrays a fresh search would give: the
+        candidate list's state depends on the positions alone)."""
+        last = self._projected
+        if last is not None and last[0].dtype == x.dtype and np.array_equal(last[0], x):
+            return last[1]
+        if self._candidates.empty_at(x):  # no pair near, as at the last search
+            cand_pt = cand_face = np.zeros(0, dtype=np.int64)
+        else:
+            cand_pt, cand_face = self._candidates(x, self.slave_points(x))
+        if len(cand_pt) == 0:
+            found = (cand_pt, cand_face)
+        else:
+            s = self.surface
+            g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
+                                                    self.pt_q, s.faces, s.kind, cand_pt, cand_face)
+            n_pts = len(self.pt_face)
+            if s.kind != TRI6:
+                use, gap, beta = blended_faces(g, xi, eta, cand_pt, cand_face, s.open_side, n_pts,
+                                               self.search)
+            else:
+                use, gap, beta = nearest_face(g, xi, eta, inside, cand_pt, n_pts)
+            for a in (g, xi, eta, use, gap):  # shared by the results made from them
+                a.setflags(write=False)
+            found = (cand_pt, cand_face, g, xi, eta, use, gap, beta)
+        self._projected = (x.copy(), found)
+        return found
+
     def _evaluate(self, x: np.ndarray, want_tangent: bool, history: Anchors | None) -> ContactResult:
         s = self.surface
         F = s.faces
         n_pts = len(self.pt_face)
-        if self._candidates.empty_at(x):  # no pair near, as at the last search
-            cand_pt = cand_face = np.zeros(0, dtype=np.int64)
-        else:
-            pts = self.slave_points(x)
-            cand_pt, cand_face = self._candidates(x, pts)
+        found = self._project(x)
+        cand_pt = found[0]
         pass_p = np.zeros(n_pts)
         empty = np.zeros(0, dtype=np.int64)
         nd = 6 * F.shape[1]
@@ -152,13 +184,7 @@ class Contact:
                                  np.zeros((0, 2)) if self.friction > 0 else None,
                                  np.zeros(0, dtype=bool) if self.friction > 0 else None,
                                  np.zeros(n_pts) if self.friction > 0 else None)
-        g, xi, eta, inside = project_candidates(x, self.slave_faces, self.slave_phi, self.pt_face,
-                                                self.pt_q, F, s.kind, cand_pt, cand_face)
-        if s.kind != TRI6:
-            use, gap, beta = blended_faces(g, xi, eta, cand_pt, cand_face, s.open_side, len(pts),
-                                           self.search)
-        else:
-            use, gap, beta = nearest_face(g, xi, eta, inside, cand_pt, len(pts))
+        _, cand_face, g, xi, eta, use, gap, beta = found
         near = use[g[use] < self.search] if want_tangent else use[:0]  # for the sparse pattern
         near_pairs = np.unique(np.stack([self.pt_face[cand_pt[near]], cand_face[near]], axis=1), axis=0) \
             if len(near) else np.zeros((0, 2), dtype=np.int64)
@@ -173,7 +199,7 @@ class Contact:
         anchor, has = (history or Anchors.empty()).lookup(p * len(F) + a_mf) if mu > 0 else \
             (np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool))
         anchor_out, slip = np.zeros((len(act), 2)), np.zeros(len(act), dtype=bool)
-        wt, pass_t = np.zeros(len(act)), np.zeros(len(pts))
+        wt, pass_t = np.zeros(len(act)), np.zeros(n_pts)
         if len(act):
             energy = pair_forces(x, self.slave_faces, F, s.kind, a_sf, a_mf,
                                  self.slave_phi[self.pt_q[p]], self.pt_weight[p],

@@ -148,3 +148,30 @@ def test_the_symmetric_part_of_calculixs_tangent_is_factorised_in_single_precisi
     assert p.factor_precision == precision
     tangent = p.evaluate(m.initial_state(), True).tangent
     assert (p.symmetric_part(tangent) is not None) == part
+
+
+def test_a_pattern_grown_pair_by_pair_is_the_one_built_at_once_with_its_scatter_positions():
+    # growth maps the blocks' scatter positions onto the grown pattern and leaves the pattern as
+    # it is where the new pairs' nodes are coupled already: the same pattern and positions as a
+    # structure built with every pair at once, and as a search of the positions in it
+    from tcpa.fem.kernel import free_pair_positions
+
+    grown = build_model(config_from_dict(COARSE_COIL)).structure
+    nf = len(grown.contact.surface.faces)
+    at_end = np.flatnonzero((grown._status[grown.contact.slave_faces[:nf]] == 2).any(axis=1))
+    assert len(at_end)  # faces with nodes on the rigid end: their pairs couple its six DOFs
+    f, e = 3, int(at_end[0])
+    keys = [f * nf + (f + nf // 2) % nf, f * nf + f + 1, e * nf + (e + nf // 3) % nf,
+            ((f + nf // 2) % nf) * nf + f, f * nf + (f + nf // 2 + 1) % nf]
+    sizes = []
+    for k in keys:
+        grown.restore_pattern(np.array([k]))
+        sizes.append(len(grown.indices))
+    assert sizes[0] < sizes[2] and sizes[2] == sizes[3]  # the reverse pair couples nothing new
+    once = build_model(config_from_dict(COARSE_COIL)).structure
+    once.restore_pattern(np.array(sorted(keys)))
+    assert np.array_equal(grown.indptr, once.indptr) and np.array_equal(grown.indices, once.indices)
+    for pos, b in zip(grown.pos, grown.blocks):
+        assert np.array_equal(pos, free_pair_positions(b.conn, grown.dof_map, grown.indptr,
+                                                       grown.indices))
+    assert np.array_equal(grown._contact_pos, once._contact_pos)

@@ -18,7 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .elements import element_type, quadrature
-from .kernel import element_forces, free_pair_positions, scatter, symmetric_values, transposed_positions
+from .kernel import (element_forces, free_pair_positions, pattern_holds, position_map, scatter,
+                     symmetric_values, transposed_positions)
 
 __all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State", "csr_view",
            "rotation_matrix", "rotation_vector"]
@@ -293,16 +294,18 @@ class Structure:
         self._contact_keys = np.union1d(self._contact_keys, new)
         self._contact_conn = np.hstack([self.contact.slave_faces[self._contact_keys // nf],
                                         F[self._contact_keys % nf]])
-        before = (self.indptr, self.indices, self.upper_indptr, self.upper_indices)
-        self._build_pattern(self._status, self.free_nodes)
-        if np.array_equal(self.indptr, before[0]) and np.array_equal(self.indices, before[1]):
-            # the new pairs couple only nodes coupled already: the same pattern, kept as the
-            # same arrays, so that the linear solver keeps its analysis of it
-            self.indptr, self.indices, self.upper_indptr, self.upper_indices = before
-        else:
+        conn = np.hstack([self.contact.slave_faces[new // nf], F[new % nf]])
+        rigid = (self._status[conn] == 2).any(axis=1)
+        if not pattern_holds(conn, rigid, self.dof_map, self.rp, self.indptr, self.indices):
+            # the new pairs couple nodes the pattern does not: built anew (a superset of the
+            # old one, so the blocks' scatter positions are mapped rather than searched again)
+            before = (self.indptr, self.indices)
+            self._build_pattern(self._status, self.free_nodes)
             self._contact_grown = True
-            self.pos = [free_pair_positions(b.conn, self.dof_map, self.indptr, self.indices)
-                        for b in self.blocks]
+            moved = position_map(*before, self.indptr, self.indices)
+            self.pos = [moved[pos] for pos in self.pos]
+        # else they couple only nodes coupled already: the same pattern, kept as the same
+        # arrays, so that the linear solver keeps its analysis of it
         self._contact_pos = free_pair_positions(self._contact_conn, self.dof_map, self.indptr,
                                                 self.indices)
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["element_forces", "scatter", "free_pair_positions", "symmetric_values",
-           "transposed_positions"]
+__all__ = ["element_forces", "scatter", "free_pair_positions", "pattern_holds", "position_map",
+           "symmetric_values", "transposed_positions"]
 
 
 @njit(cache=True)
@@ -179,6 +179,45 @@ def _find(indices, lo, hi, col):
         else:
             hi = mid
     return lo
+
+
+@njit(cache=True)
+def pattern_holds(conn, rigid, dof_map, rp, indptr, indices):
+    """Whether a CSR pattern holds every entry the elements conn (ne, nen) couple: each (free,
+    free) pair of an element's DOFs, and where rigid[e] (the element has a rigid-end node) each
+    of its free DOFs with the reference point's six, rp to rp + 5 (the pattern is symmetric)."""
+    ne, nen = conn.shape
+    nd = 3 * nen
+    for e in range(ne):
+        for i in range(nd):
+            gi = dof_map[3 * conn[e, i // 3] + i % 3]
+            if gi < 0:
+                continue
+            hi = indptr[gi + 1]
+            for j in range(nd + (6 if rigid[e] else 0)):
+                gj = rp + j - nd if j >= nd else dof_map[3 * conn[e, j // 3] + j % 3]
+                if gj >= 0:
+                    p = _find(indices, indptr[gi], hi, gj)
+                    if p == hi or indices[p] != gj:
+                        return False
+    return True
+
+
+@njit(cache=True)
+def position_map(old_indptr, old_indices, new_indptr, new_indices):
+    """(nnz_old + 1,) int32: the position in a CSR pattern of each entry of a pattern it holds
+    (both with sorted rows), then -1, so that a position array indexed through it keeps its -1
+    entries."""
+    out = np.empty(len(old_indices) + 1, dtype=np.int32)
+    out[len(old_indices)] = -1
+    for i in range(len(old_indptr) - 1):
+        q = new_indptr[i]
+        for p in range(old_indptr[i], old_indptr[i + 1]):
+            c = old_indices[p]
+            while new_indices[q] != c:
+                q += 1
+            out[p] = q
+    return out
 
 
 @njit(cache=True)

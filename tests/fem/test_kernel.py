@@ -161,3 +161,38 @@ def test_gradient_split_tangent_is_the_unsymmetric_jacobian(helix_mesh):
     assert np.linalg.norm(fd - Ke[e]) < 1e-6 * np.linalg.norm(Ke[e])
     # the law is not conservative: the exact Jacobian is not symmetric
     assert np.linalg.norm(fd - fd.T) > 1e-4 * np.linalg.norm(fd)
+
+
+def test_the_dof_pattern_and_its_parts_are_those_of_the_sparse_matrix_operations():
+    import scipy.sparse as sp
+
+    from tcpa.fem.kernel import dof_pattern, pattern_parts, position_map
+
+    rng = np.random.default_rng(11)
+    nn = 40
+    r, c = rng.integers(0, nn, 300), rng.integers(0, nn, 300)
+    A = sp.csr_matrix((np.ones(600, dtype=np.int8), (np.r_[r, c, np.arange(nn)][:600],
+                                                    np.r_[c, r, np.arange(nn)][:600])), shape=(nn, nn))
+    A = (A + A.T + sp.eye(nn, dtype=np.int8)).tocsr()
+    A.sum_duplicates()
+    indptr, indices = dof_pattern(A.indptr.astype(np.int64), A.indices.astype(np.int64))
+    K = sp.kron(A, np.ones((3, 3), dtype=np.int8), format="csr")
+    K.sort_indices()
+    assert np.array_equal(indptr, K.indptr) and np.array_equal(indices, K.indices)
+    held = np.zeros(3 * nn, dtype=bool)
+    held[rng.choice(3 * nn, 7, replace=False)] = True
+    upper, upper_indptr, upper_indices, held_pos, held_diag = pattern_parts(indptr, indices, held)
+    row = np.repeat(np.arange(3 * nn), np.diff(indptr))
+    U = sp.triu(K).tocsr()
+    assert np.array_equal(upper, np.flatnonzero(indices >= row))
+    assert np.array_equal(upper_indptr, U.indptr) and np.array_equal(upper_indices, U.indices)
+    assert np.array_equal(held_pos, np.flatnonzero(held[row] | held[indices]))
+    assert np.array_equal(held_diag, np.flatnonzero(held[row] & (row == indices)))
+    # a pattern holding K's: each of K's entries found at its place in the larger pattern
+    B = (A + sp.random(nn, nn, 0.05, random_state=3, format="csr") > 0).astype(np.int8).tocsr()
+    B.sum_duplicates()
+    big_ptr, big_idx = dof_pattern(B.indptr.astype(np.int64), B.indices.astype(np.int64))
+    moved = position_map(indptr, indices, big_ptr, big_idx)
+    assert moved[-1] == -1 and len(big_idx) > len(indices)
+    assert np.array_equal(big_idx[moved[:-1]], indices) and np.array_equal(
+        np.searchsorted(big_ptr, moved[:-1], side="right") - 1, row)

@@ -18,8 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .elements import element_type, quadrature
-from .kernel import (element_forces, free_pair_positions, pattern_holds, position_map, scatter,
-                     symmetric_values, transposed_positions)
+from .kernel import (dof_pattern, element_forces, free_pair_positions, pattern_holds, pattern_parts,
+                     position_map, scatter, symmetric_values, transposed_positions)
 
 __all__ = ["Assembled", "QuadratureBlock", "quadrature_block", "Structure", "State", "csr_view",
            "rotation_matrix", "rotation_vector"]
@@ -221,22 +221,18 @@ class Structure:
         r, c = np.concatenate(rows), np.concatenate(cols)
         nn = nfn + 2
         A = sp.csr_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(nn, nn))
-        A.sum_duplicates()
-        K = sp.kron(A, np.ones((3, 3), dtype=np.int8), format="csr")
-        K.sort_indices()
-        self.indptr = K.indptr.astype(np.int64)
-        self.indices = K.indices.astype(np.int64)
+        A.sum_duplicates()  # sorted rows
+        self.indptr, self.indices = dof_pattern(A.indptr.astype(np.int64), A.indices.astype(np.int64))
         nnz = len(self.indices)
         rp = self.rp
         self.rp_row_pos = -np.ones((6, self.n_dofs), dtype=np.int64)
         for k in range(6):
             lo, hi = self.indptr[rp + k], self.indptr[rp + k + 1]
             self.rp_row_pos[k, self.indices[lo:hi]] = np.arange(lo, hi)
-        row_of = np.repeat(np.arange(self.n_dofs), np.diff(self.indptr))
-        up = self.indices >= row_of
-        self.upper = np.flatnonzero(up)
-        self.upper_indptr = np.concatenate([[0], np.cumsum(np.bincount(row_of[up], minlength=self.n_dofs))])
-        self.upper_indices = self.indices[up]
+        is_held = np.zeros(self.n_dofs, dtype=bool)
+        is_held[self._held] = True
+        self.upper, self.upper_indptr, self.upper_indices, self.held_pos, self.held_diag = \
+            pattern_parts(self.indptr, self.indices, is_held)
         self.diag_pos = self.rp_row_pos[np.arange(6), rp + np.arange(6)]
         # positions of the fixed reference DOFs' rows and columns
         fixed_pos = []
@@ -246,10 +242,6 @@ class Structure:
             cols_k = self.indices[lo:hi]
             fixed_pos.append(self.indptr[cols_k + 1] - 6 + k)
         self.fixed_pos = np.concatenate(fixed_pos) if fixed_pos else np.zeros(0, dtype=np.int64)
-        is_held = np.zeros(self.n_dofs, dtype=bool)
-        is_held[self._held] = True
-        self.held_pos = np.flatnonzero(is_held[row_of] | is_held[self.indices])
-        self.held_diag = np.flatnonzero(is_held[row_of] & (row_of == self.indices))
         self.nnz = nnz
 
     @property

@@ -24,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["element_forces", "scatter", "free_pair_positions", "pattern_holds", "position_map",
-           "symmetric_values", "transposed_positions"]
+__all__ = ["element_forces", "scatter", "dof_pattern", "free_pair_positions", "pattern_holds",
+           "pattern_parts", "position_map", "symmetric_values", "transposed_positions"]
 
 
 @njit(cache=True)
@@ -179,6 +179,69 @@ def _find(indices, lo, hi, col):
         else:
             hi = mid
     return lo
+
+
+@njit(cache=True)
+def dof_pattern(node_indptr, node_indices):
+    """The CSR pattern (indptr, indices, int64, sorted rows) of three DOFs per node from a
+    node pattern (sorted rows): node a's DOF 3a + k couples DOF 3b + l wherever a couples b (the
+    Kronecker product with a 3×3 block of ones)."""
+    nn = len(node_indptr) - 1
+    indptr = np.empty(3 * nn + 1, dtype=np.int64)
+    indptr[0] = 0
+    for a in range(nn):
+        deg = node_indptr[a + 1] - node_indptr[a]
+        for k in range(3):
+            indptr[3 * a + k + 1] = indptr[3 * a + k] + 3 * deg
+    indices = np.empty(indptr[3 * nn], dtype=np.int64)
+    for a in range(nn):
+        for k in range(3):
+            q = indptr[3 * a + k]
+            for p in range(node_indptr[a], node_indptr[a + 1]):
+                b = node_indices[p]
+                for m in range(3):
+                    indices[q + m] = 3 * b + m
+                q += 3
+    return indptr, indices
+
+
+@njit(cache=True)
+def pattern_parts(indptr, indices, is_held):
+    """Of a CSR pattern (sorted rows): the positions of its upper triangle (column >= row) with
+    that triangle's own indptr and indices, and the positions in the rows or columns of the
+    DOFs is_held marks, and of their diagonal entries."""
+    n = len(indptr) - 1
+    upper_indptr = np.zeros(n + 1, dtype=np.int64)
+    n_held = 0
+    n_diag = 0
+    for i in range(n):
+        c = 0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            c += j >= i
+            if is_held[i] or is_held[j]:
+                n_held += 1
+                n_diag += is_held[i] and j == i
+        upper_indptr[i + 1] = upper_indptr[i] + c
+    upper = np.empty(upper_indptr[n], dtype=np.int64)
+    upper_indices = np.empty(upper_indptr[n], dtype=np.int64)
+    held_pos = np.empty(n_held, dtype=np.int64)
+    held_diag = np.empty(n_diag, dtype=np.int64)
+    q = h = d = 0
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            if j >= i:
+                upper[q] = p
+                upper_indices[q] = j
+                q += 1
+            if is_held[i] or is_held[j]:
+                held_pos[h] = p
+                h += 1
+                if is_held[i] and j == i:
+                    held_diag[d] = p
+                    d += 1
+    return upper, upper_indptr, upper_indices, held_pos, held_diag
 
 
 @njit(cache=True)

@@ -330,3 +330,27 @@ def test_an_evaluation_at_the_last_positions_equals_a_fresh_one(friction):
     _same_result(c.evaluate(x1.copy(), True), fresh().evaluate(x1, True))
     with pytest.raises(ValueError):  # what the results share with the store cannot be changed
         moved.gap[0] = 0.0
+
+
+def test_a_projection_that_leaves_for_another_face_has_no_gap_and_the_others_are_the_closest_points():
+    from tcpa.fem.contact.projection import _gap_ws, project_candidates
+
+    nodes, surf = two_fibers(0.985, around=8, layers=1)
+    c = Contact(surf, 1e4, exclusion=1e9, search=0.1)
+    pts = c.slave_points(nodes)
+    nf = len(surf.faces)
+    # every slave point of fiber B's first faces against every face of fiber A: more candidates
+    # than faces, so the faces' centre maps are shared
+    cand_pt = np.repeat(np.arange(len(pts) // 2, len(pts) // 2 + 40), nf // 2)
+    cand_face = np.tile(np.arange(nf // 2), 40)
+    g, xi, eta, inside = project_candidates(nodes, c.slave_faces, c.slave_phi, c.pt_face, c.pt_q,
+                                            surf.faces, surf.kind, cand_pt, cand_face)
+    off = ~np.isfinite(g)
+    assert 0 < off.sum() < len(g) and not inside[off].any()
+    assert (np.maximum(np.abs(xi[off]), np.abs(eta[off])) > 1.5).all()
+    N, dN, ddN, out = np.zeros(8), np.zeros((8, 2)), np.zeros((8, 3)), np.zeros((6, 3))
+    for k in np.flatnonzero(~off)[::7]:
+        p, f = cand_pt[k], cand_face[k]
+        ref = _gap_ws(nodes[c.slave_faces[c.pt_face[p]]], c.slave_phi[c.pt_q[p]], nodes[surf.faces[f]],
+                      surf.kind, 0.0, 0.0, N, dN, ddN, out)
+        assert (g[k], xi[k], eta[k]) == ref[:3]

@@ -3,7 +3,7 @@ paper's parametric coil closes by 140 °C under each thermal-strain convention.
 
     python bench/contact.py hertz [--around 128 --rings 16 --grading 0.9 --loads 0.25,0.5,1,2]
     python bench/contact.py cost [--case validation|parametric] [--per-turn 16] [--friction 0]
-                                 [--one-after-the-other]
+                                 [--rounds 1] [--one-after-the-other]
     python bench/contact.py closing [--convention integral|secant] [--pitch 2.0]
     python bench/contact.py compression [--pitch 1.3 --turns 2.25]
     python bench/contact.py solid [--pitch 1.3 --turns 3 --end paper --friction 0]
@@ -121,24 +121,26 @@ def cost(args) -> None:
 
         for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
             os.environ[var] = "1"  # read by the workers' libraries as they load
-        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
-            orders = ((False, True), (True, False))
-            futures = [pool.submit(_run_all, [docs[e] for e in order]) for order in orders]
-            results = [f.result() for f in futures]
-        runs = {}
-        for order, res in zip(orders, results):
-            for enabled, r in zip(order, res):
-                walls[enabled].append(r[0])
-                runs.setdefault(enabled, r)
-        for enabled in walls:  # the mean of its two runs
-            runs[enabled] = (sum(walls[enabled]) / 2,) + runs[enabled][1:]
-        print("runs side by side, one thread each, crossed (each case twice: its two walls, "
+        runs, ratios = {}, []
+        for _ in range(args.rounds):  # this machine's speed drifts: each round its own ratio
+            with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+                orders = ((False, True), (True, False))
+                futures = [pool.submit(_run_all, [docs[e] for e in order]) for order in orders]
+                results = [f.result() for f in futures]
+            for order, res in zip(orders, results):
+                for enabled, r in zip(order, res):
+                    walls[enabled].append(r[0])
+                    runs.setdefault(enabled, r)
+            ratios.append(sum(walls[True][-2:]) / sum(walls[False][-2:]) - 1)
+        for enabled in walls:  # the mean of its runs
+            runs[enabled] = (sum(walls[enabled]) / len(walls[enabled]),) + runs[enabled][1:]
+        print("runs side by side, one thread each, crossed (each case twice a round: its walls, "
               "and their mean)")
     for enabled in (False, True):
         wall, rows, dof, ok, tm, steps, _ = runs[enabled]
         if walls[enabled]:
-            print(f"  contact {'on' if enabled else 'off'}: {walls[enabled][0]:.1f} s and "
-                  f"{walls[enabled][1]:.1f} s")
+            print(f"  contact {'on' if enabled else 'off'}: "
+                  f"{', '.join(f'{w:.1f}' for w in walls[enabled])} s")
         first = next((T for step, T, L, g, F in rows if step == 2 and g < 0), None)
         print(f"{args.case}, contact {f'on (μ = {args.friction:g})' if enabled else 'off'}: {dof} DOF, wall {wall:.1f} s, "
               f"{'completed' if ok else 'incomplete'}, {tm.iterations} Newton iterations, "
@@ -148,6 +150,9 @@ def cost(args) -> None:
               f"min gap {rows[-1][3]:+.4f} mm, first penetration at "
               f"{'never' if first is None else f'{first:g} °C'}", flush=True)
     print(f"contact adds {100 * (runs[True][0] / runs[False][0] - 1):+.0f} % to the wall time")
+    if len(walls[True]) > 2:
+        print(f"per round: {', '.join(f'{100 * q:+.0f} %' for q in ratios)}; median "
+              f"{100 * float(np.median(ratios)):+.0f} %")
     spent, built = runs[True][6][0], runs[False][6][1]
     own = walls[True][0] if walls[True] else runs[True][0]  # the wall of the run these are from
     print(f"time in the contact code of the run with contact: {spent:.2f} s in its evaluations "
@@ -305,6 +310,8 @@ def main() -> None:
     ap.add_argument("--convention", default="integral", choices=["integral", "secant"])
     ap.add_argument("--pitch", type=float, default=None, help="mm (closing: 2.0, compression: 1.3)")
     ap.add_argument("--friction", type=float, default=None, help="μ (solid, cost: 0; cycle: 0.3)")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="cost: crossed side-by-side rounds, each with its own ratio (and their median)")
     ap.add_argument("--one-after-the-other", action="store_true",
                     help="cost: run the two cases one after the other (default: side by side, one "
                          "thread each)")
